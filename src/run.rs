@@ -713,6 +713,23 @@ fn wind_pre_run(w: &WindLoads, setup: &RunSetup) -> (Vec<f64>, Vec<f64>, Vec<f64
 }
 
 impl crate::solver::coupled::TrackInput for RunInputs {
+    fn rails(&self, line: u32, x: f64) -> [f64; 4] {
+        use crate::excitation::track::RailProfile;
+        let Some(p) = self
+            .sample
+            .as_ref()
+            .and_then(|s| s.rails.get(line as usize - 1))
+        else {
+            return [0.0; 4];
+        };
+        [
+            RailProfile::LeftVertical,
+            RailProfile::RightVertical,
+            RailProfile::LeftLateral,
+            RailProfile::RightLateral,
+        ]
+        .map(|which| p.value(which, x))
+    }
     fn vertical(&self, line: u32, side: crate::model::fe::RailSide, x: f64) -> f64 {
         use crate::excitation::track::RailProfile;
         let Some(s) = &self.sample else { return 0.0 };

@@ -19,7 +19,14 @@
 //!   over the run and precomputed.
 //!
 //! A step therefore costs O(k·m + m³) for k modes and m contact
-//! coordinates, not O((k + n_v)³).
+//! coordinates, not O((k + n_v)³). The constant part is kept small by
+//! precomputing what does not move: the rails' compliance H in
+//! generalised interface coordinates (once per structure and step size),
+//! each rail element's generalised contact rows (`ContactTemplate`: a
+//! wheelset's rows are then its four Hermite values placed on known
+//! coordinates), and the vehicles' condensed step matrices; per step, G is
+//! contracted from H by wheelset blocks and the contact system solved by
+//! a small Cholesky.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -75,6 +82,303 @@ pub struct BridgeModal {
     /// ([`BridgeModal::compliance`]): derived data, computed once and
     /// shared by every run on this structure.
     compliance: std::sync::OnceLock<std::sync::Arc<RailCompliance>>,
+    /// Per line whose rails share stations: the generalised coordinates
+    /// each rail element's contact rows touch, so that a wheelset on the
+    /// deck gets its rows from the Hermite functions directly.
+    contact_templates: Vec<ContactTemplate>,
+}
+
+/// The generalised contact rows of one line's rail elements, precomputed.
+///
+/// With paired rails (see [`BridgeModal`]) a wheelset at ξ in element e
+/// has the rows vertical = Σ N_p ū_p, lateral = Σ ±N_p z̄_p and roll =
+/// Σ 2(N_p/2b_w)·b δu_p over the element's four Hermite slots p: the mean
+/// or half-difference coordinate of each slot, weighted by its shape
+/// function. [`ContactTemplate::rows`] writes them with the very
+/// operations [`BridgeModal::generalise`] performs on the rows over
+/// equations, so both paths give bit-identical weights; an element whose
+/// DOFs are not all paired (a restrained or unpaired rail DOF) has no
+/// template and takes the general path.
+#[derive(Clone, Debug)]
+struct ContactTemplate {
+    /// The line.
+    line: u32,
+    /// Station positions x (m) of the left rail's nodes (the right rail's
+    /// are bitwise equal).
+    xs: Vec<f64>,
+    /// Per element, per slot (u_a, θ_a, u_b, θ_b): the vertical mean, the
+    /// vertical half-difference with its factor b, and the lateral mean.
+    elements: Vec<Option<[SlotCoordinates; 4]>>,
+    /// Per element: the first of its twelve generalised coordinates when
+    /// they are contiguous in the station layout [ū_y, θ̄_z, δu_y, δθ_z,
+    /// ū_z, θ̄_y] × 2 inside the compliance H (the wheelset-block kernel
+    /// of the step's G).
+    block_base: Vec<Option<usize>>,
+}
+
+/// Local offsets, inside a wheelset's twelve contiguous generalised
+/// coordinates, of the four Hermite slots of its vertical, lateral and
+/// roll rows.
+const BLOCK_OFFSETS: [[usize; 4]; 3] = [[0, 1, 6, 7], [4, 5, 10, 11], [2, 3, 8, 9]];
+
+/// A wheelset whose three contact rows lie on one templated element with
+/// contiguous coordinates: its rows' indices among the contact
+/// coordinates (vertical, lateral, roll), the first coordinate and the
+/// rows' slot weights (zeros kept).
+#[derive(Clone, Copy, Debug)]
+struct WheelsetBlock {
+    rows: [usize; 3],
+    base: usize,
+    weights: [[f64; 4]; 3],
+}
+
+impl WheelsetBlock {
+    /// The rail compliance between this wheelset's rows a and `other`'s
+    /// rows b, G_ab = w_aᵀ H w_b: for each row a, its compliance against
+    /// the other's twelve coordinates (four contiguous stretches of H,
+    /// vectorised), then the other's rows. With `upper` only b ≥ a is
+    /// computed (the block with itself; the rest stays zero).
+    #[inline(always)]
+    fn compliance_with(
+        &self,
+        other: &WheelsetBlock,
+        h: &[f64],
+        nh: usize,
+        upper: bool,
+    ) -> [[f64; 3]; 3] {
+        let mut g = [[0.0; 3]; 3];
+        for a in 0..3 {
+            let mut u = [0.0; 12];
+            for p in 0..4 {
+                let wp = self.weights[a][p];
+                let o = (self.base + BLOCK_OFFSETS[a][p]) * nh + other.base;
+                for (uq, &hq) in u.iter_mut().zip(&h[o..o + 12]) {
+                    *uq += wp * hq;
+                }
+            }
+            for b in if upper { a..3 } else { 0..3 } {
+                let (o, w) = (&BLOCK_OFFSETS[b], &other.weights[b]);
+                g[a][b] = (w[0] * u[o[0]] + w[1] * u[o[1]]) + (w[2] * u[o[2]] + w[3] * u[o[3]]);
+            }
+        }
+        g
+    }
+}
+
+/// The generalised coordinates of one Hermite slot of a rail element.
+#[derive(Clone, Copy, Debug)]
+struct SlotCoordinates {
+    vertical_mean: usize,
+    vertical_difference: usize,
+    /// The half gauge b of the slot's station (u_L = ū + b δu).
+    half_gauge: f64,
+    lateral_mean: usize,
+}
+
+impl ContactTemplate {
+    /// Build the template of a line, or None when its rails do not share
+    /// stations bitwise.
+    fn build(
+        model: &FeModel,
+        a: &Assembled,
+        row_of_eq: &[usize],
+        gen_of_row: &[Vec<(usize, f64)>],
+        n_contact_gen: usize,
+        line: u32,
+    ) -> Option<Self> {
+        let left = model.rail(line, RailSide::Left)?;
+        let right = model.rail(line, RailSide::Right)?;
+        let x = |n: usize| model.nodes[n].position[0];
+        if left.nodes.len() != right.nodes.len()
+            || left.nodes.len() < 2
+            || left
+                .nodes
+                .iter()
+                .zip(&right.nodes)
+                .any(|(&l, &r)| l == r || x(l).to_bits() != x(r).to_bits())
+        {
+            return None;
+        }
+        let xs: Vec<f64> = left.nodes.iter().map(|&n| x(n)).collect();
+        // The (mean, half-difference, b) of a DOF pair, when it is paired
+        // exactly as `generalised_coordinates` pairs it.
+        let pair = |nl: usize, nr: usize, d: usize| -> Option<(usize, usize, f64)> {
+            let row = |n: usize| {
+                let e = a.dof_map.eq(n, d)?;
+                let r = row_of_eq[e];
+                (r != usize::MAX).then_some(r)
+            };
+            let (el, er) = (&gen_of_row[row(nl)?], &gen_of_row[row(nr)?]);
+            match (&el[..], &er[..]) {
+                (&[(gm, cl), (gd, b)], &[(gm2, cr), (gd2, mb)])
+                    if cl == 1.0
+                        && cr == 1.0
+                        && gm == gm2
+                        && gd == gd2
+                        && mb == -b
+                        && b > 0.0
+                        && gm < n_contact_gen =>
+                {
+                    Some((gm, gd, b))
+                }
+                _ => None,
+            }
+        };
+        let elements = (0..xs.len() - 1)
+            .map(|k| {
+                let slot = |p: usize| -> Option<SlotCoordinates> {
+                    let i = k + p / 2;
+                    let (nl, nr) = (left.nodes[i], right.nodes[i]);
+                    // Slots u (p even) and θ (p odd): vertical u_y, θ_z;
+                    // lateral u_z, θ_y.
+                    let (dv, dl) = if p.is_multiple_of(2) { (1, 2) } else { (5, 4) };
+                    let (vm, vd, b) = pair(nl, nr, dv)?;
+                    let (lm, _, _) = pair(nl, nr, dl)?;
+                    (vd < n_contact_gen).then_some(SlotCoordinates {
+                        vertical_mean: vm,
+                        vertical_difference: vd,
+                        half_gauge: b,
+                        lateral_mean: lm,
+                    })
+                };
+                Some([slot(0)?, slot(1)?, slot(2)?, slot(3)?])
+            })
+            .collect::<Vec<_>>();
+        let block_base = elements
+            .iter()
+            .map(|e| {
+                let sl = e.as_ref()?;
+                let base = sl[0].vertical_mean;
+                let fits = (0..4).all(|p| {
+                    sl[p].vertical_mean == base + BLOCK_OFFSETS[0][p]
+                        && sl[p].lateral_mean == base + BLOCK_OFFSETS[1][p]
+                        && sl[p].vertical_difference == base + BLOCK_OFFSETS[2][p]
+                });
+                (fits && base + 12 <= n_contact_gen).then_some(base)
+            })
+            .collect();
+        Some(Self {
+            line,
+            xs,
+            elements,
+            block_base,
+        })
+    }
+
+    /// The generalised rows (vertical, then lateral and roll as `coords`
+    /// asks) of a wheelset at x, with half contact distance `half`: on
+    /// the deck from the element's Hermite functions; on the approach
+    /// within `transition` of a deck end from the end node's displacement
+    /// and slope, faded as in [`rail_weights`]; beyond it, none. Some(on
+    /// the bridge), or None, with `rows` untouched, when x's element has
+    /// no template (the caller takes the general path).
+    ///
+    /// With both lateral and roll rows and contiguous coordinates, `block`
+    /// gets the wheelset's base coordinate and slot weights (the caller
+    /// sets the rows' indices).
+    fn rows(
+        &self,
+        x: f64,
+        half: f64,
+        coords: (bool, bool),
+        transition: f64,
+        rows: &mut [Vec<(usize, f64)>],
+        block: &mut Option<WheelsetBlock>,
+    ) -> Option<bool> {
+        let xs = &self.xs;
+        let n = xs.len();
+        let (x0, x1) = (xs[0], xs[n - 1]);
+        // The element, and the weights of its slots (u_a, θ_a, u_b, θ_b):
+        // Hermite's N(ξ) on the deck; on the approach s·(u_e + θ_e·Δx) at
+        // the end node e (N and N' there are unit vectors).
+        let (k, nh) = if x < x0 || x > x1 {
+            let (dist, dx) = if x < x0 {
+                (x0 - x, x - x0)
+            } else {
+                (x - x1, x - x1)
+            };
+            if dist >= transition {
+                for row in rows.iter_mut() {
+                    row.clear();
+                }
+                *block = None;
+                return Some(false);
+            }
+            let s = approach_fade(dist, transition);
+            if x < x0 {
+                (0, [s, dx * s, 0.0, 0.0])
+            } else {
+                (n - 2, [0.0, 0.0, s, dx * s])
+            }
+        } else {
+            // Element k with xs(k) ≤ x ≤ xs(k+1), as `interpolate_into`
+            // finds it.
+            let k = match xs.partition_point(|&s| s <= x) {
+                0 => 0,
+                p if p >= n => n - 2,
+                p => p - 1,
+            };
+            let l = xs[k + 1] - xs[k];
+            let xi = ((x - xs[k]) / l).clamp(0.0, 1.0);
+            (k, crate::model::elements::hermite(xi, l))
+        };
+        let slots = self.elements[k].as_ref()?;
+        for row in rows.iter_mut() {
+            row.clear();
+        }
+        let mut weights = [[0.0; 4]; 3];
+        // Vertical: each rail carries N_p/2 on its DOF, whose mean gets
+        // N_p/2 + N_p/2 and whose half-difference N_p/2·b − N_p/2·b = 0.
+        for (p, sl) in slots.iter().enumerate() {
+            if nh[p] != 0.0 {
+                let w = nh[p] * 0.5;
+                weights[0][p] = w + w;
+                rows[0].push((sl.vertical_mean, w + w));
+            }
+        }
+        let mut c = 1;
+        if coords.0 {
+            // Lateral: w = N₀u_z − N₁θ_y + N₂u_z − N₃θ_y.
+            for (p, sl) in slots.iter().enumerate() {
+                let np = if p.is_multiple_of(2) { nh[p] } else { -nh[p] };
+                if np != 0.0 {
+                    let w = np * 0.5;
+                    weights[1][p] = w + w;
+                    rows[c].push((sl.lateral_mean, w + w));
+                }
+            }
+            c += 1;
+        }
+        if coords.1 {
+            // Roll: ±N_p/2b_w on the two rails; their means cancel and the
+            // half-difference gets 2·(N_p/2b_w)·b.
+            let s = 0.5 / half;
+            for (p, sl) in slots.iter().enumerate() {
+                if nh[p] != 0.0 {
+                    let t = (nh[p] * s) * sl.half_gauge;
+                    weights[2][p] = t + t;
+                    rows[c].push((sl.vertical_difference, t + t));
+                }
+            }
+        }
+        *block = match self.block_base[k] {
+            Some(base) if coords.0 && coords.1 => Some(WheelsetBlock {
+                rows: [0; 3],
+                base,
+                weights,
+            }),
+            _ => None,
+        };
+        Some(true)
+    }
+}
+
+/// The C² smooth fade s = ξ³(10 − 15ξ + 6ξ²), ξ = 1 − dist/transition, of
+/// the rail displacement on the approach: one at the deck end, zero with
+/// zero slope and curvature where the transition ends.
+fn approach_fade(dist: f64, transition: f64) -> f64 {
+    let xi = 1.0 - dist / transition;
+    xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi)
 }
 
 /// H = Φ_g D⁻¹ Φ_gᵀ + G_r over the contact coordinates: the dynamic
@@ -469,6 +773,15 @@ pub fn bridge_modal(
         }
         out
     });
+    let mut lines: Vec<u32> = model.rails.iter().map(|r| r.line).collect();
+    lines.sort_unstable();
+    lines.dedup();
+    let contact_templates = lines
+        .into_iter()
+        .filter_map(|line| {
+            ContactTemplate::build(model, a, &row_of_eq, &gen_of_row, n_contact_gen, line)
+        })
+        .collect();
     Ok(BridgeModal {
         k,
         omega,
@@ -484,6 +797,7 @@ pub fn bridge_modal(
         phi_gen,
         residual_gen,
         compliance: std::sync::OnceLock::new(),
+        contact_templates,
     })
 }
 
@@ -553,6 +867,18 @@ pub trait TrackInput {
     fn lateral(&self, line: u32, side: RailSide, x: f64) -> f64;
     /// Hunting displacement (m, +z) of a wheelset (global index) at x.
     fn hunting(&self, wheelset: usize, x: f64) -> f64;
+    /// The four irregularities of a line's rails at x: [left vertical,
+    /// right vertical, left lateral, right lateral] (m). The stepper asks
+    /// for them three times per wheelset and step, so an implementation
+    /// may answer in one look-up; by default, the four methods.
+    fn rails(&self, line: u32, x: f64) -> [f64; 4] {
+        [
+            self.vertical(line, RailSide::Left, x),
+            self.vertical(line, RailSide::Right, x),
+            self.lateral(line, RailSide::Left, x),
+            self.lateral(line, RailSide::Right, x),
+        ]
+    }
 }
 
 /// A smooth track without hunting.
@@ -567,6 +893,9 @@ impl TrackInput for SmoothTrack {
     }
     fn hunting(&self, _: usize, _: f64) -> f64 {
         0.0
+    }
+    fn rails(&self, _: u32, _: f64) -> [f64; 4] {
+        [0.0; 4]
     }
 }
 
@@ -870,36 +1199,80 @@ fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     true
 }
 
-/// Solve A x = b in place by Cholesky (A symmetric positive definite,
-/// row-major of order n, overwritten by its factor; b becomes x). False
+/// Solve A x = b in place by Cholesky (A symmetric positive definite of
+/// order n, row-major with row stride `ld` ≥ n; only its lower triangle
+/// is read, and it is overwritten by the factor L with 1/L_jj on the
+/// diagonal; b becomes x). False when a pivot is not positive and finite.
+///
+/// Left-looking by rows: L_ij = (a_ij − L_i,<j · L_j,<j) / L_jj, two rows
+/// i at a time so that they share the loads of row j (the contact systems
+/// are small, n ≈ 24, where loop overhead, not arithmetic, sets the
+/// cost).
 #[inline(always)]
-/// when a pivot is not positive and finite.
-fn cholesky_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+fn cholesky_solve_in_place(a: &mut [f64], n: usize, ld: usize, b: &mut [f64]) -> bool {
+    debug_assert!(ld >= n && a.len() >= n * ld && b.len() >= n);
     for j in 0..n {
-        let (top, rest) = a.split_at_mut((j + 1) * n);
-        let rj = &mut top[j * n..];
+        let (top, rest) = a.split_at_mut((j + 1) * ld);
+        let rj = &mut top[j * ld..];
         let djj = rj[j] - dot(&rj[..j], &rj[..j]);
         if !(djj > 0.0 && djj.is_finite()) {
             return false;
         }
-        let ljj = djj.sqrt();
-        rj[j] = ljj;
-        let rj = &top[j * n..j * n + j];
-        for ri in rest.chunks_exact_mut(n) {
-            ri[j] = (ri[j] - dot(&ri[..j], rj)) / ljj;
+        // The diagonal keeps 1/L_jj: one division per column, not per
+        // entry.
+        let r = 1.0 / djj.sqrt();
+        rj[j] = r;
+        let rj = &top[j * ld..j * ld + j];
+        let mut rows = rest.chunks_mut(ld).take(n - j - 1);
+        loop {
+            match (rows.next(), rows.next()) {
+                (Some(r0), Some(r1)) => {
+                    let (d0, d1) = dot2(&r0[..j], &r1[..j], rj);
+                    r0[j] = (r0[j] - d0) * r;
+                    r1[j] = (r1[j] - d1) * r;
+                }
+                (Some(r0), None) => {
+                    r0[j] = (r0[j] - dot(&r0[..j], rj)) * r;
+                    break;
+                }
+                _ => break,
+            }
         }
     }
+    // L y = b by rows of L, then Lᵀ x = y by columns of Lᵀ (rows of L).
     for i in 0..n {
-        b[i] = (b[i] - dot(&a[i * n..i * n + i], &b[..i])) / a[i * n + i];
+        b[i] = (b[i] - dot(&a[i * ld..i * ld + i], &b[..i])) * a[i * ld + i];
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
+        let xi = b[i] * a[i * ld + i];
+        b[i] = xi;
+        axpy(&mut b[..i], -xi, &a[i * ld..i * ld + i]);
     }
     true
+}
+
+/// (x₀·y, x₁·y) in one pass over y, four partial sums each.
+#[inline(always)]
+fn dot2(x0: &[f64], x1: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = y.len();
+    let (x0, x1) = (&x0[..n], &x1[..n]);
+    let (mut a0, mut a1) = ([0.0; 4], [0.0; 4]);
+    let mut c = 0;
+    while c + 4 <= n {
+        for l in 0..4 {
+            a0[l] += x0[c + l] * y[c + l];
+            a1[l] += x1[c + l] * y[c + l];
+        }
+        c += 4;
+    }
+    let mut s0 = (a0[0] + a0[1]) + (a0[2] + a0[3]);
+    let mut s1 = (a1[0] + a1[1]) + (a1[2] + a1[3]);
+    while c < n {
+        s0 += x0[c] * y[c];
+        s1 += x1[c] * y[c];
+        c += 1;
+    }
+    (s0, s1)
 }
 
 /// The coupled problem: plain data.
@@ -945,6 +1318,9 @@ pub struct CoupledStepper {
     /// Newmark's diagonal D = a₀ + a₁c_s + ω_s² of the modes, and ω_s².
     d_dyn: Vec<f64>,
     d_static: Vec<f64>,
+    /// Their reciprocals (a step multiplies instead of dividing).
+    d_dyn_inv: Vec<f64>,
+    d_static_inv: Vec<f64>,
     /// The rails' dynamic compliance (shared with other runs).
     flex: std::sync::Arc<RailCompliance>,
     /// Residual flexibility rows of the mid-span DOFs (per line, vertical
@@ -953,6 +1329,14 @@ pub struct CoupledStepper {
     /// Contact rows over equations, and over generalised coordinates.
     rows: Vec<Vec<(usize, f64)>>,
     grow: Vec<Vec<(usize, f64)>>,
+    /// Whether each contact row touches any equation (false: the wheel is
+    /// on rigid ground).
+    row_on: Vec<bool>,
+    /// This step's wheelset blocks, and whether each row is in one.
+    blocks: Vec<WheelsetBlock>,
+    in_block: Vec<bool>,
+    /// The rows outside every block.
+    loose: Vec<usize>,
     /// Scratch of [`BridgeModal::generalise`].
     gacc: Vec<f64>,
     gtouched: Vec<bool>,
@@ -967,6 +1351,10 @@ pub struct CoupledStepper {
     /// On-bridge contact coordinates, and the symmetric solve's scratch.
     active: Vec<usize>,
     psi: Vec<f64>,
+    /// The Cholesky factor (row stride `chol_ld`), and a vehicle's η_O.
+    chol: Vec<f64>,
+    chol_ld: usize,
+    eta_o: Vec<f64>,
     /// Rail interpolation scratch (left, right, end of deck).
     interp: [RailInterpolation; 3],
     a: Vec<f64>,
@@ -1023,8 +1411,7 @@ fn rail_weights(
         // s = ξ³(10 − 15ξ + 6ξ²): displacement and slope continuous at the
         // joint, displacement, slope and curvature zero where the
         // transition ends.
-        let xi = 1.0 - dist / lt;
-        let sfac = xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi);
+        let sfac = approach_fade(dist, lt);
         interpolate_into(p.model, &p.assembled.dof_map, rail, xe, tmp);
         let dx = x - xe;
         out.vertical
@@ -1089,17 +1476,10 @@ fn prescribed(
     hunting: Option<usize>,
     r: &mut [f64],
 ) {
-    let (vl, vr) = (
-        track.vertical(line, RailSide::Left, x),
-        track.vertical(line, RailSide::Right, x),
-    );
+    let [vl, vr, ll, lr] = track.rails(line, x);
     r[0] = 0.5 * (vl + vr);
     let mut k = 1;
     if coords.0 {
-        let (ll, lr) = (
-            track.lateral(line, RailSide::Left, x),
-            track.lateral(line, RailSide::Right, x),
-        );
         r[k] = 0.5 * (ll + lr) + hunting.map(|h| track.hunting(h, x)).unwrap_or(0.0);
         k += 1;
     }
@@ -1167,12 +1547,18 @@ impl CoupledStepper {
             wa: nb(&|m| m.n_wheel()),
             steps,
             scratch,
+            d_dyn_inv: d_dyn.iter().map(|d| 1.0 / d).collect(),
+            d_static_inv: d_static.iter().map(|d| 1.0 / d).collect(),
             d_dyn,
             d_static,
             flex,
             mid_resid,
             rows: vec![Vec::new(); m],
             grow: vec![Vec::new(); m],
+            row_on: vec![false; m],
+            blocks: Vec::with_capacity(m),
+            in_block: vec![false; m],
+            loose: Vec::with_capacity(m),
             gacc: vec![0.0; br.n_gen],
             gtouched: vec![false; br.n_gen],
             zinv: p
@@ -1184,6 +1570,9 @@ impl CoupledStepper {
             direct: vec![false; m],
             active: Vec::with_capacity(m),
             psi: vec![0.0; m],
+            chol: vec![0.0; m * m.next_multiple_of(4)],
+            chol_ld: m.next_multiple_of(4),
+            eta_o: vec![0.0; m],
             interp: Default::default(),
             a: vec![0.0; m * k],
             b: vec![0.0; k],
@@ -1352,10 +1741,13 @@ impl CoupledStepper {
         self.r_acc.fill(0.0);
         self.on.clear();
         self.veh_x.clear();
+        self.blocks.clear();
+        self.in_block.fill(false);
         const H: f64 = 0.1;
         let mut base = 0;
         for veh in p.vehicles.iter() {
             let mm = &veh.matrices;
+            let template = br.contact_templates.iter().find(|t| t.line == veh.line);
             let (xc, xdot) = veh.kinematics.at(t);
             self.veh_x.push((xc, xdot));
             for (j, ws) in mm.wheelsets.iter().enumerate() {
@@ -1364,18 +1756,65 @@ impl CoupledStepper {
                 let hunt = veh.hunting_index.map(|h| h + j);
                 let first = base + ws.y;
                 let x = xc + veh.kinematics.sign * ws.offset;
-                let on_b = wheelset_rows(
-                    p,
-                    veh,
-                    x,
-                    mm.half_contact,
-                    coords,
-                    track,
-                    hunt,
-                    &mut self.interp,
-                    &mut self.rows[first..first + nco],
-                    &mut self.r[first..first + nco],
-                );
+                let span = first..first + nco;
+                let mut block = None;
+                let fast = template.and_then(|t| {
+                    t.rows(
+                        x,
+                        mm.half_contact,
+                        coords,
+                        p.approach_transition,
+                        &mut self.grow[span.clone()],
+                        &mut block,
+                    )
+                });
+                let on_b = if let Some(on_b) = fast {
+                    if let Some(mut b) = block
+                        && !stat
+                    {
+                        b.rows = [first, first + 1, first + 2];
+                        for c in span.clone() {
+                            self.in_block[c] = true;
+                        }
+                        self.blocks.push(b);
+                    }
+                    // Over a templated element (or its approach): the rows
+                    // over generalised coordinates directly.
+                    prescribed(
+                        veh.line,
+                        x,
+                        mm.half_contact,
+                        coords,
+                        track,
+                        hunt,
+                        &mut self.r[span.clone()],
+                    );
+                    self.row_on[span.clone()].fill(on_b);
+                    on_b
+                } else {
+                    let on_b = wheelset_rows(
+                        p,
+                        veh,
+                        x,
+                        mm.half_contact,
+                        coords,
+                        track,
+                        hunt,
+                        &mut self.interp,
+                        &mut self.rows[span.clone()],
+                        &mut self.r[span.clone()],
+                    );
+                    for c in span.clone() {
+                        br.generalise(
+                            &self.rows[c],
+                            &mut self.gacc,
+                            &mut self.gtouched,
+                            &mut self.grow[c],
+                        );
+                        self.row_on[c] = !self.rows[c].is_empty();
+                    }
+                    on_b
+                };
                 self.on.push(on_b);
                 if !stat {
                     // r at x itself is in `r` already (wheelset_rows).
@@ -1402,12 +1841,6 @@ impl CoupledStepper {
         // The rows over generalised coordinates, A = W Φ (m × k) and
         // G = W H Wᵀ (dynamic) or A Λ⁻¹ Aᵀ + W G_r Wᵀ (static).
         for c in 0..m {
-            br.generalise(
-                &self.rows[c],
-                &mut self.gacc,
-                &mut self.gtouched,
-                &mut self.grow[c],
-            );
             let row = &mut self.a[c * k..(c + 1) * k];
             if let [(g0, w0), (g1, w1), (g2, w2), (g3, w3)] = self.grow[c][..] {
                 // One pass over the four mode-shape rows.
@@ -1449,16 +1882,39 @@ impl CoupledStepper {
             self.direct[c] = stat || row.iter().any(|&(g, _)| g >= nh);
         }
         let h = &self.flex.h[..];
-        for i in 0..m {
+        // Pairs of wheelset blocks: for each row of the first, its
+        // compliance against the second's twelve coordinates (four
+        // contiguous rows of H, vectorised), then the second's rows.
+        for (bi, wi) in self.blocks.iter().enumerate() {
+            for (bj, wj) in self.blocks.iter().enumerate().skip(bi) {
+                let same = bi == bj;
+                let gb = wi.compliance_with(wj, h, nh, same);
+                for a in 0..3 {
+                    for b in if same { a..3 } else { 0..3 } {
+                        let (ri, rj) = (wi.rows[a], wj.rows[b]);
+                        self.g[ri * m + rj] = gb[a][b];
+                        self.g[rj * m + ri] = gb[a][b];
+                    }
+                }
+            }
+        }
+        // The remaining pairs: every pair with a row outside the blocks
+        // (each pair of such rows once).
+        self.loose.clear();
+        self.loose.extend((0..m).filter(|&c| !self.in_block[c]));
+        for &i in &self.loose {
             if self.grow[i].is_empty() {
-                for j in i..m {
+                for j in 0..m {
                     self.g[i * m + j] = 0.0;
                     self.g[j * m + i] = 0.0;
                 }
                 continue;
             }
             let direct_i = self.direct[i];
-            for j in i..m {
+            for j in 0..m {
+                if j < i && !self.in_block[j] {
+                    continue;
+                }
                 let sum = if self.grow[j].is_empty() {
                     0.0
                 } else if let (Some((oi, _, wi)), Some((_, gj, wj))) =
@@ -1489,8 +1945,13 @@ impl CoupledStepper {
         }
         // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
         // `eta`, which the solve overwrites with η.
+        let d_inv: &[f64] = if stat {
+            &self.d_static_inv
+        } else {
+            &self.d_dyn_inv
+        };
         for s in 0..k {
-            self.bd[s] = self.b[s] / d[s];
+            self.bd[s] = self.b[s] * d_inv[s];
         }
         for c in 0..m {
             self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
@@ -1582,16 +2043,31 @@ impl CoupledStepper {
             base += nw;
         }
         // Bridge modal update: q = D⁻¹ (b + Aᵀ f).
+        // Rows of A four at a time: one pass over Aᵀ f per four rows
+        // (rows off the bridge are zero).
         self.fa.fill(0.0);
-        for c in 0..m {
-            let fc = self.f[c];
-            if fc != 0.0 && !self.grow[c].is_empty() {
-                axpy(&mut self.fa, fc, &self.a[c * k..(c + 1) * k]);
+        let mut c = 0;
+        while c + 4 <= m {
+            let (f0, f1, f2, f3) = (self.f[c], self.f[c + 1], self.f[c + 2], self.f[c + 3]);
+            let rows = &self.a[c * k..(c + 4) * k];
+            let (a0, rest) = rows.split_at(k);
+            let (a1, rest) = rest.split_at(k);
+            let (a2, a3) = rest.split_at(k);
+            for (s, fs) in self.fa.iter_mut().enumerate() {
+                *fs += (f0 * a0[s] + f1 * a1[s]) + (f2 * a2[s] + f3 * a3[s]);
             }
+            c += 4;
         }
-        let d: &[f64] = if stat { &self.d_static } else { &self.d_dyn };
+        for c in c..m {
+            axpy(&mut self.fa, self.f[c], &self.a[c * k..(c + 1) * k]);
+        }
+        let d_inv: &[f64] = if stat {
+            &self.d_static_inv
+        } else {
+            &self.d_dyn_inv
+        };
         for s in 0..k {
-            self.qn[s] = self.bd[s] + self.fa[s] / d[s];
+            self.qn[s] = self.bd[s] + self.fa[s] * d_inv[s];
         }
         if stat {
             self.q.copy_from_slice(&self.qn);
@@ -1635,7 +2111,7 @@ impl CoupledStepper {
             }
             for c in 0..nw {
                 let un = eta_v[c];
-                if self.rows[base + c].is_empty() {
+                if !self.row_on[base + c] {
                     // On rigid ground: the rail does not move.
                     self.w[vi][c] = 0.0;
                     self.wd[vi][c] = 0.0;
@@ -1729,12 +2205,22 @@ impl CoupledStepper {
         self.active
             .extend((0..m).filter(|&c| !self.grow[c].is_empty()));
         let n = self.active.len();
-        let a = &mut self.lhs[..n * n];
-        for (ii, &i) in self.active.iter().enumerate() {
-            for (jj, &j) in self.active.iter().enumerate() {
-                a[ii * n + jj] = self.g[i * m + j];
+        let ld = self.chol_ld;
+        let a = &mut self.chol[..];
+        if n == m {
+            // Every coordinate on the bridge: G's lower triangle as it is.
+            for i in 0..m {
+                a[i * ld..i * ld + i + 1].copy_from_slice(&self.g[i * m..i * m + i + 1]);
+                self.psi[i] = self.eta[i] + dot(&self.g[i * m..(i + 1) * m], &self.f1);
             }
-            self.psi[ii] = self.eta[i] + dot(&self.g[i * m..(i + 1) * m], &self.f1);
+        } else {
+            // The lower triangle over the active coordinates.
+            for (ii, &i) in self.active.iter().enumerate() {
+                for (jj, &j) in self.active[..=ii].iter().enumerate() {
+                    a[ii * ld + jj] = self.g[i * m + j];
+                }
+                self.psi[ii] = self.eta[i] + dot(&self.g[i * m..(i + 1) * m], &self.f1);
+            }
         }
         // Vehicles are contiguous in the coordinates, so each one's active
         // coordinates are contiguous among the active ones.
@@ -1742,29 +2228,31 @@ impl CoupledStepper {
         for cache in &self.zinv {
             if let Some(inv) = &cache.inv {
                 let nv = cache.idx.len();
-                for i in 0..nv {
-                    for j in 0..nv {
-                        a[(off + i) * n + off + j] += inv[(i, j)];
+                for j in 0..nv {
+                    // Column j of the symmetric Z_OO⁻¹ is its row j.
+                    let cj = &inv.as_slice()[j * nv..(j + 1) * nv];
+                    for i in j..nv {
+                        a[(off + i) * ld + off + j] += cj[i];
                     }
                 }
                 off += nv;
             }
         }
-        if !cholesky_solve_in_place(a, n, &mut self.psi[..n]) {
+        if !cholesky_solve_in_place(a, n, ld, &mut self.psi[..n]) {
             return false;
         }
+        // η_O = Z_OO⁻¹ ψ per vehicle (by columns), zero off the bridge.
         self.eta.fill(0.0);
         let (mut base, mut off) = (0, 0);
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let cache = &self.zinv[vi];
             if let Some(inv) = &cache.inv {
                 let nv = cache.idx.len();
+                let eta_o = &mut self.eta_o[..nv];
+                eta_o.fill(0.0);
+                gemv_add(eta_o, 1.0, inv, &self.psi[off..off + nv]);
                 for (i, &ci) in cache.idx.iter().enumerate() {
-                    let mut s = 0.0;
-                    for j in 0..nv {
-                        s += inv[(i, j)] * self.psi[off + j];
-                    }
-                    self.eta[base + ci] = s;
+                    self.eta[base + ci] = eta_o[i];
                 }
                 off += nv;
             }
@@ -1797,9 +2285,10 @@ impl CoupledStepper {
                     for (c, grow) in self.grow.iter().enumerate() {
                         let fc = self.f[c];
                         if fc != 0.0 {
-                            for &(g, w) in grow {
-                                u += w * fc * rrow[g];
-                            }
+                            // Each row's sum first: the rows' sums are
+                            // independent, only their total is a chain.
+                            let s: f64 = grow.iter().map(|&(g, w)| w * rrow[g]).sum();
+                            u += fc * s;
                         }
                     }
                 }
@@ -1865,5 +2354,187 @@ impl CoupledStepper {
     /// The current modal coordinates (for tests).
     pub fn modal_state(&self) -> &[f64] {
         &self.q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The reference crossing's bridge and vehicles.
+    fn reference() -> (crate::prepare::PreparedBridge, crate::run::RunSetup) {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/reference_crossing.toml");
+        let case = crate::input::load_case(&path).expect("reference case");
+        let bridge = crate::prepare::prepare_bridge(&case.bridge).expect("bridge");
+        let setup = crate::run::setup_run(&case, &bridge, crate::run::RunOptions::default())
+            .expect("setup");
+        (bridge, setup)
+    }
+
+    /// The templated rows equal the general path's (interpolation over
+    /// equations, then generalisation) entry by entry and bit by bit, on
+    /// the deck, at every station, on the approach transitions and beyond
+    /// them; the block weights are the rows' weights in slot order.
+    #[test]
+    fn contact_templates_reproduce_the_general_rows() {
+        let (bridge, setup) = reference();
+        let br = &setup.modal;
+        assert_eq!(br.contact_templates.len(), 2, "both lines templated");
+        let p = CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: br,
+            vehicles: &setup.vehicles,
+            newmark: setup.newmark,
+            steps: 0,
+            output_every: 1,
+            approach_transition: setup.approach_transition,
+            initial_modal_state: None,
+        };
+        assert!(p.approach_transition > 0.0);
+        let veh = &setup.vehicles[0];
+        let half = veh.matrices.half_contact;
+        let mut interp: [RailInterpolation; 3] = Default::default();
+        let mut rows = vec![Vec::new(); 3];
+        let mut grow = vec![Vec::new(); 3];
+        let mut fast = vec![Vec::new(); 3];
+        let (mut acc, mut touched) = (vec![0.0; br.n_gen], vec![false; br.n_gen]);
+        let mut r = [0.0; 3];
+        let (mut checked, mut blocks) = (0, 0);
+        for tpl in &br.contact_templates {
+            let placed = PlacedVehicle {
+                line: tpl.line,
+                ..veh.clone()
+            };
+            let (x0, x1) = (tpl.xs[0], *tpl.xs.last().unwrap());
+            let lt = p.approach_transition;
+            // A fine sweep plus every station exactly.
+            let mut xs: Vec<f64> = (0..=4000)
+                .map(|i| x0 - lt - 1.0 + (x1 - x0 + 2.0 * lt + 2.0) * i as f64 / 4000.0)
+                .collect();
+            xs.extend_from_slice(&tpl.xs);
+            for x in xs {
+                let on = wheelset_rows(
+                    &p,
+                    &placed,
+                    x,
+                    half,
+                    (true, true),
+                    &SmoothTrack,
+                    None,
+                    &mut interp,
+                    &mut rows,
+                    &mut r,
+                );
+                for c in 0..3 {
+                    br.generalise(&rows[c], &mut acc, &mut touched, &mut grow[c]);
+                }
+                let mut block = None;
+                let got = tpl.rows(x, half, (true, true), lt, &mut fast, &mut block);
+                assert_eq!(got, Some(on), "x = {x}");
+                for c in 0..3 {
+                    assert_eq!(fast[c].len(), grow[c].len(), "x = {x}, row {c}");
+                    for (f, g) in fast[c].iter().zip(&grow[c]) {
+                        assert_eq!(f.0, g.0, "x = {x}, row {c}");
+                        assert_eq!(f.1.to_bits(), g.1.to_bits(), "x = {x}, row {c}");
+                    }
+                }
+                if let Some(b) = block {
+                    blocks += 1;
+                    for c in 0..3 {
+                        let nz: Vec<(usize, f64)> = (0..4)
+                            .filter(|&s| b.weights[c][s] != 0.0)
+                            .map(|s| (b.base + BLOCK_OFFSETS[c][s], b.weights[c][s]))
+                            .collect();
+                        assert_eq!(nz, fast[c], "x = {x}, row {c}");
+                    }
+                }
+                checked += on as usize;
+            }
+        }
+        assert!(
+            checked > 7000 && blocks == checked,
+            "{checked} on, {blocks} blocks"
+        );
+    }
+
+    /// The wheelset-block compliance equals the pairwise bilinear form
+    /// wᵢᵀ H wⱼ on the rows it stands for.
+    #[test]
+    fn block_compliance_matches_the_bilinear_form() {
+        let (_, setup) = reference();
+        let br = &setup.modal;
+        let flex = br.compliance(setup.newmark);
+        let tpl = &br.contact_templates[0];
+        let half = setup.vehicles[0].matrices.half_contact;
+        let place = |x: f64| {
+            let mut rows = vec![Vec::new(); 3];
+            let mut block = None;
+            tpl.rows(x, half, (true, true), 3.0, &mut rows, &mut block);
+            (rows, block.expect("block"))
+        };
+        let mut worst: f64 = 0.0;
+        for (xa, xb) in [(3.3, 3.3), (3.3, 17.9), (11.05, 0.4), (25.0, 29.75)] {
+            let ((ra, ba), (rb, bb)) = (place(xa), place(xb));
+            for (upper, gb) in [
+                (false, ba.compliance_with(&bb, &flex.h, flex.n, false)),
+                (true, ba.compliance_with(&bb, &flex.h, flex.n, true)),
+            ] {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        if upper && b < a {
+                            assert_eq!(gb[a][b], 0.0);
+                            continue;
+                        }
+                        let want = bilinear(&ra[a], &rb[b], &flex.h, flex.n);
+                        let scale = bilinear(&ra[a], &ra[a], &flex.h, flex.n).abs();
+                        worst = worst.max((gb[a][b] - want).abs() / scale);
+                    }
+                }
+            }
+        }
+        assert!(worst < 1e-13, "worst relative difference {worst:e}");
+    }
+
+    /// The Cholesky solve (strided storage) agrees with Gaussian
+    /// elimination on random SPD systems and refuses an indefinite one.
+    #[test]
+    fn cholesky_solve_matches_lu() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for (n, ld) in [(1usize, 1usize), (5, 8), (24, 24), (23, 28)] {
+            let b0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let f: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            // A = F Fᵀ + n I.
+            let mut dense = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    dense[i * n + j] = (0..n).map(|q| f[i * n + q] * f[j * n + q]).sum::<f64>()
+                        + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let mut strided = vec![f64::NAN; n * ld];
+            for i in 0..n {
+                // Only the lower triangle is given (the rest is poison).
+                strided[i * ld..i * ld + i + 1].copy_from_slice(&dense[i * n..i * n + i + 1]);
+            }
+            let (mut x_chol, mut x_lu) = (b0.clone(), b0.clone());
+            assert!(cholesky_solve_in_place(&mut strided, n, ld, &mut x_chol));
+            assert!(lu_solve_in_place(&mut dense, n, &mut x_lu));
+            for (c, l) in x_chol.iter().zip(&x_lu) {
+                assert!(
+                    (c - l).abs() < 1e-12 * l.abs().max(1e-3),
+                    "n = {n}: {c} vs {l}"
+                );
+            }
+        }
+        let mut indefinite = vec![1.0, 0.0, 2.0, 1.0];
+        assert!(!cholesky_solve_in_place(
+            &mut indefinite,
+            2,
+            2,
+            &mut [1.0, 1.0]
+        ));
     }
 }
