@@ -978,13 +978,20 @@ pub enum RunStatus {
 struct VehicleStep {
     /// S⁻¹, S = a₀M_vv + a₁C_vv + K_vv.
     s_inv: DMatrix<f64>,
-    /// Y = a₁C_vw + K_vw.
-    y: DMatrix<f64>,
     /// Yᵀ S⁻¹.
     xs: DMatrix<f64>,
     /// Z = a₀M_ww + a₁C_ww + K_ww − Yᵀ S⁻¹ Y: the vehicle's dynamic
     /// stiffness seen from its wheelsets.
     z: DMatrix<f64>,
+    /// The step's known terms of f₁ in one product, over x = [h_mv; h_cv;
+    /// h_cw; r; h_mw]: [−X M_vv | C_wv − X C_vv | C_ww − X C_vw |
+    /// −K_ww + X K_vw | M_ww] with X = Yᵀ S⁻¹.
+    e: DMatrix<f64>,
+    /// Those of v = S⁻¹ (b_v − Y η), over x's first 2n_v + 2n_w entries:
+    /// S⁻¹ [M_vv | C_vv | C_vw | −K_vw].
+    pv: DMatrix<f64>,
+    /// S⁻¹ Y.
+    sy: DMatrix<f64>,
 }
 
 impl VehicleStep {
@@ -1000,7 +1007,34 @@ impl VehicleStep {
         let xs = y.transpose() * &s_inv;
         let pm = &mm.m_ww * a0 + &mm.c_ww * a1 + &mm.k_ww;
         let z = &pm - &xs * &y;
-        Self { s_inv, y, xs, z }
+        let nw = mm.n_wheel();
+        // b_v = F_v + B_v x, B_v = [M_vv | C_vv | C_vw | −K_vw | 0], and
+        // f₁ = … + [0 | C_wv | C_ww | −K_ww | M_ww] x − X b_v.
+        let mut bv = DMatrix::zeros(nv, 2 * nv + 3 * nw);
+        bv.view_mut((0, 0), (nv, nv)).copy_from(&mm.m_vv);
+        bv.view_mut((0, nv), (nv, nv)).copy_from(&mm.c_vv);
+        bv.view_mut((0, 2 * nv), (nv, nw)).copy_from(&mm.c_vw);
+        bv.view_mut((0, 2 * nv + nw), (nv, nw))
+            .copy_from(&(-&mm.k_vw));
+        let mut e = DMatrix::zeros(nw, 2 * nv + 3 * nw);
+        e.view_mut((0, nv), (nw, nv))
+            .copy_from(&mm.c_vw.transpose());
+        e.view_mut((0, 2 * nv), (nw, nw)).copy_from(&mm.c_ww);
+        e.view_mut((0, 2 * nv + nw), (nw, nw))
+            .copy_from(&(-&mm.k_ww));
+        e.view_mut((0, 2 * nv + 2 * nw), (nw, nw))
+            .copy_from(&mm.m_ww);
+        e -= &xs * &bv;
+        let pv = (&s_inv * &bv).columns(0, 2 * nv + 2 * nw).into_owned();
+        let sy = &s_inv * &y;
+        Self {
+            s_inv,
+            xs,
+            z,
+            e,
+            pv,
+            sy,
+        }
     }
 }
 
@@ -1017,13 +1051,11 @@ struct CompliancePattern {
 
 /// Per-vehicle scratch vectors.
 struct VehicleScratch {
-    hmw: Vec<f64>,
-    hcw: Vec<f64>,
-    hmv: Vec<f64>,
-    hcv: Vec<f64>,
+    /// x = [h_mv; h_cv; h_cw; r; h_mw] (see [`VehicleStep::e`]).
+    x: Vec<f64>,
     fv: Vec<f64>,
-    bv: Vec<f64>,
-    tmp: Vec<f64>,
+    /// Whether F_v has a non-zero entry this step.
+    loaded: bool,
     vnew: Vec<f64>,
     /// M_vv ι for a rigid vertical (0) and lateral (1) translation (empty
     /// when the model has no such influence vector).
@@ -1060,13 +1092,9 @@ impl VehicleScratch {
             (&mm.m_ww * iw).as_slice().to_vec()
         });
         Self {
-            hmw: vec![0.0; nw],
-            hcw: vec![0.0; nw],
-            hmv: vec![0.0; nv],
-            hcv: vec![0.0; nv],
+            x: vec![0.0; 2 * nv + 3 * nw],
             fv: vec![0.0; nv],
-            bv: vec![0.0; nv],
-            tmp: vec![0.0; nv],
+            loaded: false,
             vnew: vec![0.0; nv],
             m_infl_v,
             m_infl_w,
@@ -1088,17 +1116,6 @@ fn gemv_add(y: &mut [f64], alpha: f64, a: &DMatrix<f64>, x: &[f64]) {
         for (yi, &aij) in y.iter_mut().zip(&data[j * nr..(j + 1) * nr]) {
             *yi += aij * s;
         }
-    }
-}
-
-/// y += α·Aᵀ·x for a column-major nalgebra matrix A.
-#[inline(always)]
-fn gemv_t_add(y: &mut [f64], alpha: f64, a: &DMatrix<f64>, x: &[f64]) {
-    let (nr, nc) = a.shape();
-    debug_assert!(y.len() == nc && x.len() == nr);
-    let data = a.as_slice();
-    for (j, yj) in y.iter_mut().enumerate().take(nc) {
-        *yj += alpha * dot(&data[j * nr..(j + 1) * nr], x);
     }
 }
 
@@ -1956,7 +1973,7 @@ impl CoupledStepper {
         for c in 0..m {
             self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
         }
-        // Vehicles: f = f₁ − Z η, v = S⁻¹ (b_v − Y η).
+        // Vehicles: f₁, the wheel forces without the rails' motion.
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let mm = &veh.matrices;
@@ -1964,25 +1981,24 @@ impl CoupledStepper {
             let st = &self.steps[stat as usize][vi];
             let sc = &mut self.scratch[vi];
             let rv = &self.r[base..base + nw];
+            let (o_cw, o_r, o_mw) = (2 * nv, 2 * nv + nw, 2 * nv + 2 * nw);
             if stat {
-                sc.hmw.fill(0.0);
-                sc.hcw.fill(0.0);
-                sc.hmv.fill(0.0);
-                sc.hcv.fill(0.0);
+                sc.x.fill(0.0);
             } else {
                 for c in 0..nw {
                     // Newmark history of the rail coordinate η (the wheel
                     // minus its prescribed relative displacement r).
                     let (hm, hc) = nm.history(self.w[vi][c], self.wd[vi][c], self.wa[vi][c]);
-                    sc.hmw[c] = hm - self.r_acc[base + c];
-                    sc.hcw[c] = hc - self.r_dot[base + c];
+                    sc.x[o_mw + c] = hm - self.r_acc[base + c];
+                    sc.x[o_cw + c] = hc - self.r_dot[base + c];
                 }
                 for c in 0..nv {
                     let (hm, hc) = nm.history(self.v[vi][c], self.vd[vi][c], self.va[vi][c]);
-                    sc.hmv[c] = hm;
-                    sc.hcv[c] = hc;
+                    sc.x[c] = hm;
+                    sc.x[nv + c] = hc;
                 }
             }
+            sc.x[o_r..o_r + nw].copy_from_slice(rv);
             // Environmental loads on the vehicle: seismic inertia (relative
             // coordinates) and wind.
             sc.fv.fill(0.0);
@@ -1993,19 +2009,11 @@ impl CoupledStepper {
             }
             let (xc, sp) = self.veh_x[vi];
             env.add_vehicle_force(vi, t, xc, sp, &mut sc.fv);
-            // With u̇_w = a₁ η − h_c, ü_w = a₀ η − h_m:
-            // b_v = F_v + M_vv h_mv + C_vv h_cv + C_vw h_cw − K_vw r.
-            if nv > 0 {
-                sc.bv.copy_from_slice(&sc.fv);
-                if !stat {
-                    gemv_add(&mut sc.bv, 1.0, &mm.m_vv, &sc.hmv);
-                    gemv_add(&mut sc.bv, 1.0, &mm.c_vv, &sc.hcv);
-                    gemv_add(&mut sc.bv, 1.0, &mm.c_vw, &sc.hcw);
-                }
-                gemv_add(&mut sc.bv, -1.0, &mm.k_vw, rv);
-            }
+            sc.loaded = sc.fv.iter().any(|&v| v != 0.0);
+            // With u̇_w = a₁ η − h_c, ü_w = a₀ η − h_m, and
+            // b_v = F_v + M_vv h_mv + C_vv h_cv + C_vw h_cw − K_vw r:
             // f₁ = −W − M_ww ι a_g + M_ww h_mw + C_ww h_cw − K_ww r
-            //      + C_wv h_cv − Yᵀ S⁻¹ b_v.
+            //      + C_wv h_cv − Yᵀ S⁻¹ b_v = −W − M_ww ι a_g − X F_v + E x.
             let f1 = &mut self.f1[base..base + nw];
             f1.fill(0.0);
             for ws in &mm.wheelsets {
@@ -2016,16 +2024,9 @@ impl CoupledStepper {
                     axpy(f1, -ag[dir], &sc.m_infl_w[dir]);
                 }
             }
-            if !stat {
-                gemv_add(f1, 1.0, &mm.m_ww, &sc.hmw);
-                gemv_add(f1, 1.0, &mm.c_ww, &sc.hcw);
-            }
-            gemv_add(f1, -1.0, &mm.k_ww, rv);
-            if nv > 0 {
-                if !stat {
-                    gemv_t_add(f1, 1.0, &mm.c_vw, &sc.hcv);
-                }
-                gemv_add(f1, -1.0, &st.xs, &sc.bv);
+            gemv_add(f1, 1.0, &st.e, &sc.x);
+            if sc.loaded {
+                gemv_add(f1, -1.0, &st.xs, &sc.fv);
             }
             base += nw;
         }
@@ -2090,10 +2091,13 @@ impl CoupledStepper {
             let sc = &mut self.scratch[vi];
             let eta_v = &self.eta[base..base + nw];
             if nv > 0 {
-                sc.tmp.copy_from_slice(&sc.bv);
-                gemv_add(&mut sc.tmp, -1.0, &st.y, eta_v);
+                // v = S⁻¹ (b_v − Y η) = S⁻¹ F_v + P x − S⁻¹ Y η.
                 sc.vnew.fill(0.0);
-                gemv_add(&mut sc.vnew, 1.0, &st.s_inv, &sc.tmp);
+                gemv_add(&mut sc.vnew, 1.0, &st.pv, &sc.x[..2 * nv + 2 * nw]);
+                if sc.loaded {
+                    gemv_add(&mut sc.vnew, 1.0, &st.s_inv, &sc.fv);
+                }
+                gemv_add(&mut sc.vnew, -1.0, &st.sy, eta_v);
                 for c in 0..nv {
                     let un = sc.vnew[c];
                     if stat {
