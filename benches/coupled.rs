@@ -18,7 +18,9 @@ fn bench_coupled(c: &mut Criterion) {
     let mut case = load_case(&path).expect("reference case");
     let bridge = prepare_bridge(&case.bridge).expect("bridge");
     let mut group = c.benchmark_group("coupled");
-    group.sample_size(10);
+    // Thirty samples: this shared 2-core machine has bursts of noise, and
+    // the median of ten is at their mercy.
+    group.sample_size(30);
     group.measurement_time(Duration::from_secs(15));
     let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
     let inputs = RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
