@@ -84,7 +84,8 @@ pub struct BridgeModal {
     compliance: std::sync::OnceLock<std::sync::Arc<RailCompliance>>,
     /// Per line whose rails share stations: the generalised coordinates
     /// each rail element's contact rows touch, so that a wheelset on the
-    /// deck gets its rows from the Hermite functions directly.
+    /// deck (or on an approach transition) gets its rows from the Hermite
+    /// functions directly.
     contact_templates: Vec<ContactTemplate>,
 }
 
@@ -94,7 +95,8 @@ pub struct BridgeModal {
 /// has the rows vertical = Σ N_p ū_p, lateral = Σ ±N_p z̄_p and roll =
 /// Σ 2(N_p/2b_w)·b δu_p over the element's four Hermite slots p: the mean
 /// or half-difference coordinate of each slot, weighted by its shape
-/// function. [`ContactTemplate::rows`] writes them with the very
+/// function (on an approach transition: the end node's displacement and
+/// slope, faded). [`ContactTemplate::rows`] writes them with the very
 /// operations [`BridgeModal::generalise`] performs on the rows over
 /// equations, so both paths give bit-identical weights; an element whose
 /// DOFs are not all paired (a restrained or unpaired rail DOF) has no
