@@ -3,68 +3,19 @@
 //! mainly raises the lateral response, and the lateral response grows with
 //! the mean wind speed and with the PGA.
 
-use vbcv::excitation::seeding::SampleKey;
-use vbcv::input::case_from_str;
-use vbcv::prepare::prepare_bridge;
-use vbcv::response::Envelope;
-use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
+mod support;
 
+use support::findings::{double_running_case, mean_envelope, quake, wind};
+use vbcv::response::Envelope;
+
+/// The default-support case at 8 m/s.
 fn case(extra: &str) -> String {
-    format!(
-        r#"
-        [case]
-        seed = 5
-        [case.bridge]
-        model = "act-truss"
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 8.0
-        entry_position = -6.0
-        line = 1
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 8.0
-        entry_position = -6.0
-        line = 2
-        [case.track]
-        irregularity = "china-60kg-seamless"
-        [case.solver]
-        dt = 0.002
-        max_frequency_hz = 20.0
-        {extra}
-        "#
-    )
+    double_running_case(None, 8.0, extra)
 }
 
 /// Mean envelope over three samples.
 fn envelope(toml: &str) -> Envelope {
-    let c = case_from_str(toml, "findings.toml").expect("valid");
-    let b = prepare_bridge(&c.bridge).expect("bridge");
-    let s = setup_run(&c, &b, RunOptions::default()).expect("setup");
-    let mut acc = Envelope::default();
-    let n = 3;
-    for k in 0..n {
-        let inputs = RunInputs::draw(&c, &b, &s, SampleKey::single(c.seed, k)).expect("inputs");
-        let e = execute(&c, &b, &s, &inputs, false).expect("run").envelope;
-        acc.bridge_vert_deflection_m += e.bridge_vert_deflection_m / n as f64;
-        acc.bridge_lat_deflection_m += e.bridge_lat_deflection_m / n as f64;
-        acc.bridge_vert_acc_mps2 += e.bridge_vert_acc_mps2 / n as f64;
-        acc.bridge_lat_acc_mps2 += e.bridge_lat_acc_mps2 / n as f64;
-        acc.vehicle_vert_acc_mps2 += e.vehicle_vert_acc_mps2 / n as f64;
-        acc.vehicle_lat_acc_mps2 += e.vehicle_lat_acc_mps2 / n as f64;
-    }
-    acc
-}
-
-fn wind(u: f64) -> String {
-    format!("[case.wind]\nmean_speed = {u}\npre_run = 60.0\n")
-}
-
-fn quake(pga: f64) -> String {
-    format!(
-        "[case.wind]\nmean_speed = 20.0\npre_run = 60.0\n[case.seismic]\nrecord = \"{}/grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2\"\npga_g = {pga}\n",
-        env!("CARGO_MANIFEST_DIR")
-    )
+    mean_envelope(toml, 3)
 }
 
 #[test]

@@ -252,13 +252,7 @@ impl SpdSolver {
     /// caller-provided scratch buffer from `solve_buffer(1)`.
     fn solve_slice(&self, x: &mut [f64], buf: &mut MemBuffer) {
         scale_in_place(x, &self.scale);
-        let n = x.len();
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, n, 1),
-            Par::Seq,
-            MemStack::new(buf),
-        );
+        self.solve_jacobi_slice(x, buf);
         scale_in_place(x, &self.scale);
     }
 

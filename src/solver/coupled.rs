@@ -748,25 +748,26 @@ pub fn bridge_modal(
     let (defs, gen_of_row, n_contact_gen) =
         generalised_coordinates(model, a, &row_of_eq, interface_eqs.len(), n_rail_rows);
     let n_gen = defs.len();
-    let mut phi_gen = vec![0.0; n_gen * k];
-    for (g, def) in defs.iter().enumerate() {
-        for &(r, c) in def {
-            for s in 0..k {
-                phi_gen[g * k + s] += c * rows[r * k + s];
+    // Rows of a row-major matrix (`width` columns) combined by the
+    // definitions u_g = Σ d·u_row: the left factor C⁻¹.
+    let combine_rows = |src: &[f64], width: usize| {
+        let mut out = vec![0.0; n_gen * width];
+        for (g, def) in defs.iter().enumerate() {
+            for &(r, c) in def {
+                axpy(
+                    &mut out[g * width..(g + 1) * width],
+                    c,
+                    &src[r * width..(r + 1) * width],
+                );
             }
         }
-    }
+        out
+    };
+    let phi_gen = combine_rows(&rows, k);
     // C⁻¹ G_r C⁻ᵀ: rows, then columns.
     let residual_gen = residual.map(|g| {
         let nj = interface_eqs.len();
-        let mut half = vec![0.0; n_gen * nj];
-        for (gi, def) in defs.iter().enumerate() {
-            for &(r, c) in def {
-                for j in 0..nj {
-                    half[gi * nj + j] += c * g[r * nj + j];
-                }
-            }
-        }
+        let half = combine_rows(&g, nj);
         let mut out = vec![0.0; n_gen * n_gen];
         for gi in 0..n_gen {
             for (gj, def) in defs.iter().enumerate() {

@@ -1,2 +1,4 @@
-//! Independent reference solutions shared by the integration tests.
+//! Shared by the integration tests: independent reference solutions, and
+//! the paper-findings cases.
+pub mod findings;
 pub mod references;
