@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::io::svg::ContourPlot;
 use crate::io::table::{ColumnData, ColumnKind, Table};
-use crate::safety::INDICATORS;
+use crate::safety::{INDICATORS, N_INDICATORS};
 
 /// z of the two-sided 95 % normal interval, used for the Wilson intervals of
 /// the exceedance fractions.
@@ -320,9 +320,9 @@ fn nan_low(x: f64) -> f64 {
 
 /// Resolves `limits` to [`INDICATORS`] order: every indicator needs exactly
 /// one finite, positive limit, and every name must be an indicator.
-fn resolve_limits(limits: &[(String, f64)]) -> Result<[f64; 10], AggregateError> {
-    let mut out = [f64::NAN; 10];
-    let mut seen = [false; 10];
+fn resolve_limits(limits: &[(String, f64)]) -> Result<[f64; N_INDICATORS], AggregateError> {
+    let mut out = [f64::NAN; N_INDICATORS];
+    let mut seen = [false; N_INDICATORS];
     for (name, value) in limits {
         let Some(i) = INDICATORS.iter().position(|n| n == name) else {
             return Err(AggregateError::BadValue {
@@ -361,7 +361,7 @@ fn resolve_limits(limits: &[(String, f64)]) -> Result<[f64; 10], AggregateError>
 /// Per-cell statistics of a samples table (one row per Monte Carlo sample).
 ///
 /// Input columns: `cell` (U64), `status` (Str: `"ok"`, `"diverged"`,
-/// `"error"`), the ten indicators of [`INDICATORS`] (F64, in their units;
+/// `"error"`), the indicators of [`INDICATORS`] (F64, in their units;
 /// values of failed samples are ignored, values of ok samples must be
 /// finite), the coordinate columns (see the module documentation; all
 /// samples of a cell must agree on them) and optionally `sample` (U64; a
@@ -1238,6 +1238,9 @@ fn indicator_label(name: &str) -> (&str, &'static str) {
         "wheel_rail_lat_rel_disp_m" => ("wheel–rail lateral relative displacement", "m"),
         "derailment_coefficient" => ("derailment coefficient Q/P", "–"),
         "wheel_load_reduction" => ("wheel-load reduction rate ΔP/P", "–"),
+        "geometric_derailment_utilisation" => {
+            ("geometric derailment (both wheel–rail limits at once)", "–")
+        }
         other => (other, ""),
     }
 }
@@ -1297,8 +1300,8 @@ fn sanitize(s: &str) -> String {
 mod tests {
     use super::*;
 
-    const LIMITS: [f64; 10] = [
-        0.036, 0.018, 4.903325, 1.4, 6.864655, 4.903325, 0.025, 0.0375, 0.8, 0.6,
+    const LIMITS: [f64; N_INDICATORS] = [
+        0.036, 0.018, 4.903325, 1.4, 6.864655, 4.903325, 0.025, 0.0375, 0.8, 0.6, 1.0,
     ];
 
     fn limits() -> Vec<(String, f64)> {
@@ -1557,7 +1560,7 @@ mod tests {
                 "n_failed"
             ]
         );
-        assert_eq!(names.len(), 10 + 80 + 3);
+        assert_eq!(names.len(), 10 + 8 * N_INDICATORS + 3);
         assert_eq!(
             &names[names.len() - 3..],
             &["safe", "governing_indicator", "governing_utilisation"]
@@ -1735,7 +1738,7 @@ mod tests {
         l.pop();
         assert!(matches!(
             aggregate_cells(&s, &l, rule),
-            Err(AggregateError::BadValue { column, .. }) if column == "wheel_load_reduction"
+            Err(AggregateError::BadValue { column, .. }) if column == "geometric_derailment_utilisation"
         ));
         let mut l = limits();
         l.push(("bridge_lat_acc".into(), 1.4));
@@ -1809,7 +1812,10 @@ mod tests {
         // An empty table gives an empty cells table with the full schema.
         let empty = s.select_rows(&[]);
         let cells = aggregate_cells(&empty, &limits(), rule).unwrap();
-        assert_eq!((cells.rows(), cells.columns.len()), (0, 93));
+        assert_eq!(
+            (cells.rows(), cells.columns.len()),
+            (0, 10 + 8 * N_INDICATORS + 3)
+        );
     }
 
     #[test]

@@ -425,7 +425,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 setup.steps,
                 setup.basis.len()
             );
-            for (name, v) in vbcv::safety::verdicts(&r.envelope, &r.limits, r.wheel_rail_pair).0 {
+            for (name, v) in vbcv::safety::verdicts(&r.envelope, &r.limits).0 {
                 println!(
                     "  {:<28} {:>12.5e}  limit {:>10.4e}  {}",
                     name,

@@ -636,6 +636,7 @@ fn label(ind: &str) -> &str {
         "wheel_rail_lat_rel_disp_m" => "wheel–rail lateral relative displacement",
         "derailment_coefficient" => "derailment coefficient",
         "wheel_load_reduction" => "wheel-load reduction",
+        "geometric_derailment_utilisation" => "geometric derailment",
         other => other,
     }
 }

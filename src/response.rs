@@ -17,6 +17,13 @@ impl Recorder for HistoryRecorder {
 }
 
 /// Maxima over time of the response quantities (DESIGN §6).
+///
+/// Windows: the bridge quantities count at every instant of the run; a
+/// wheelset's quantities (wheel–rail relative displacements, Q/P, ΔP/P
+/// and the geometric derailment criterion) count while that wheelset is
+/// on the deck, between the deck ends of its line; a car body's
+/// accelerations count while any wheelset of its vehicle is on the deck.
+/// The approach and the run-up before it are thus never judged.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Envelope {
     /// max |mid-span vertical displacement| over all lines (m).
@@ -35,14 +42,27 @@ pub struct Envelope {
     pub wheel_rail_vert_rel_disp_m: f64,
     /// max lateral wheel–rail relative displacement (m).
     pub wheel_rail_lat_rel_disp_m: f64,
-    /// max derailment coefficient Q/P of a wheel on the bridge.
+    /// max derailment coefficient Q/P of a wheel on the deck.
     pub derailment_coefficient: f64,
-    /// max wheel-load reduction rate ΔP/P̄ on the bridge.
+    /// max wheel-load reduction rate ΔP/P̄ on the deck.
     pub wheel_load_reduction: f64,
-    /// Whether the geometric derailment criterion (both wheel–rail limits
-    /// at the same instant) was met; filled by the safety check.
-    #[serde(skip)]
-    pub both_wheel_rail_at_once: Vec<(f64, f64)>,
+    /// The geometric derailment utilisation: the largest, over the
+    /// instants and the wheelsets on the deck, of the smaller of a
+    /// wheelset's two wheel–rail utilisations, min(Δ_v/Δ_v,lim,
+    /// Δ_l/Δ_l,lim). Above 1 both limits are exceeded at the same instant
+    /// on the same wheelset (dimensionless).
+    pub geometric_derailment_utilisation: f64,
+}
+
+/// Where and when the geometric derailment utilisation peaked.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SimultaneousWheelRail {
+    /// Time (s).
+    pub t: f64,
+    /// The wheelset's index in the run's wheelset order.
+    pub wheelset: usize,
+    /// Its (vertical, lateral) wheel–rail relative displacements (m).
+    pub displacements: (f64, f64),
 }
 
 /// Records the envelope; `static_loads` are the static wheel loads (N) of
@@ -53,10 +73,11 @@ pub struct EnvelopeRecorder {
     pub envelope: Envelope,
     /// Static wheel load of each wheelset (N, per wheel).
     pub static_wheel_loads: Vec<f64>,
-    /// Simultaneous (vertical, lateral) wheel–rail relative displacement
-    /// pairs at the step where their sum of utilisations peaked.
-    pub worst_pair: (f64, f64),
-    /// Limits used for the simultaneity check (vertical, lateral), m.
+    /// The instant and wheelset of the largest geometric derailment
+    /// utilisation so far.
+    pub worst_simultaneous: SimultaneousWheelRail,
+    /// Limits of the geometric derailment criterion (vertical, lateral),
+    /// m; both must be positive.
     pub wheel_rail_limits: (f64, f64),
 }
 
@@ -81,23 +102,40 @@ impl Recorder for EnvelopeRecorder {
         for v in &o.midspan_lat_acc {
             upd(&mut e.bridge_lat_acc_mps2, *v);
         }
-        for v in o.body_vert_acc.iter().filter(|v| !v.is_nan()) {
-            upd(&mut e.vehicle_vert_acc_mps2, *v);
+        let body_on = |i: usize| o.vehicle_on_deck.get(i).copied().unwrap_or(false);
+        for (i, v) in o.body_vert_acc.iter().enumerate() {
+            if body_on(i) && !v.is_nan() {
+                upd(&mut e.vehicle_vert_acc_mps2, *v);
+            }
         }
-        for v in o.body_lat_acc.iter().filter(|v| !v.is_nan()) {
-            upd(&mut e.vehicle_lat_acc_mps2, *v);
+        for (i, v) in o.body_lat_acc.iter().enumerate() {
+            if body_on(i) && !v.is_nan() {
+                upd(&mut e.vehicle_lat_acc_mps2, *v);
+            }
         }
-        upd(&mut e.wheel_rail_vert_rel_disp_m, o.wheel_rail_vert);
-        upd(&mut e.wheel_rail_lat_rel_disp_m, o.wheel_rail_lat);
         let (lv, ll) = self.wheel_rail_limits;
-        if lv > 0.0 && ll > 0.0 {
-            let u = o.wheel_rail_vert / lv + o.wheel_rail_lat / ll;
-            if u > self.worst_pair.0 / lv + self.worst_pair.1 / ll {
-                self.worst_pair = (o.wheel_rail_vert, o.wheel_rail_lat);
+        for (i, &(vert, lat)) in o.wheel_rail.iter().enumerate() {
+            if !o.on_deck.get(i).copied().unwrap_or(false) {
+                continue;
+            }
+            upd(&mut e.wheel_rail_vert_rel_disp_m, vert);
+            upd(&mut e.wheel_rail_lat_rel_disp_m, lat);
+            if lv > 0.0 && ll > 0.0 {
+                // Both limits at the same instant on the same wheelset:
+                // the smaller of its two utilisations.
+                let u = (vert / lv).min(lat / ll);
+                if u > e.geometric_derailment_utilisation || u.is_nan() {
+                    e.geometric_derailment_utilisation = u;
+                    self.worst_simultaneous = SimultaneousWheelRail {
+                        t: o.t,
+                        wheelset: i,
+                        displacements: (vert, lat),
+                    };
+                }
             }
         }
         for (i, &(_, pl, pr, q)) in o.contact.iter().enumerate() {
-            if !o.on_bridge.get(i).copied().unwrap_or(false) {
+            if !o.on_deck.get(i).copied().unwrap_or(false) {
                 continue;
             }
             let p0 = self.static_wheel_loads.get(i).copied().unwrap_or(0.0);
@@ -114,5 +152,82 @@ impl Recorder for EnvelopeRecorder {
                 upd(&mut e.wheel_load_reduction, ((p0 - pmin) / p0).max(0.0));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A step with one vehicle of `n` wheelsets on the deck, with the
+    /// given per-wheelset (vertical, lateral) relative displacements.
+    fn step(t: f64, pairs: &[(f64, f64)]) -> StepOutput {
+        StepOutput {
+            t,
+            wheel_rail: pairs.to_vec(),
+            on_deck: vec![true; pairs.len()],
+            on_bridge: vec![true; pairs.len()],
+            vehicle_on_deck: vec![true],
+            contact: pairs.iter().map(|_| (0, 1e4, 1e4, 0.0)).collect(),
+            ..Default::default()
+        }
+    }
+
+    fn recorder(n: usize) -> EnvelopeRecorder {
+        EnvelopeRecorder {
+            static_wheel_loads: vec![1e4; n],
+            wheel_rail_limits: (0.025, 0.0375),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn geometric_derailment_needs_both_limits_on_one_wheelset_at_one_instant() {
+        // Step 1: wheelset 0 far over the vertical limit, wheelset 1 over
+        // the lateral one: not simultaneous on one wheelset.
+        // Step 2: wheelset 1 slightly over both: derailment.
+        // Step 3: the largest sum of utilisations, but under one limit.
+        let mut rec = recorder(2);
+        rec.record(&step(0.1, &[(0.10, 0.0), (0.0, 0.10)]));
+        assert!(rec.envelope.geometric_derailment_utilisation < 1e-12);
+        rec.record(&step(0.2, &[(0.0, 0.0), (0.026, 0.038)]));
+        rec.record(&step(0.3, &[(0.2, 0.030), (0.0, 0.0)]));
+        let e = &rec.envelope;
+        assert!((e.geometric_derailment_utilisation - 0.038 / 0.0375).abs() < 1e-12);
+        assert!(e.geometric_derailment_utilisation > 1.0);
+        assert_eq!(rec.worst_simultaneous.t, 0.2);
+        assert_eq!(rec.worst_simultaneous.wheelset, 1);
+        // The step with the largest sum of utilisations (0.3 s, 8.8) is
+        // not the one that derails; the old rule tested only that step.
+        assert!((e.wheel_rail_vert_rel_disp_m - 0.2).abs() < 1e-15);
+        // Just under one limit at every step: no derailment.
+        let mut rec = recorder(1);
+        rec.record(&step(0.1, &[(0.0249, 0.5)]));
+        rec.record(&step(0.2, &[(0.5, 0.0374)]));
+        assert!(rec.envelope.geometric_derailment_utilisation < 1.0);
+        assert!((rec.envelope.geometric_derailment_utilisation - 0.0374 / 0.0375).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wheel_and_body_indicators_count_only_on_the_deck() {
+        let mut rec = recorder(1);
+        let mut off = step(0.0, &[(0.02, 0.03)]);
+        off.on_deck = vec![false];
+        off.vehicle_on_deck = vec![false];
+        off.body_vert_acc = vec![5.0];
+        off.body_lat_acc = vec![4.0];
+        off.contact = vec![(0, 0.0, 2e4, 3e3)];
+        rec.record(&off);
+        assert_eq!(rec.envelope, Envelope::default());
+        let mut on = off.clone();
+        on.on_deck = vec![true];
+        on.vehicle_on_deck = vec![true];
+        rec.record(&on);
+        let e = &rec.envelope;
+        assert_eq!(e.vehicle_vert_acc_mps2, 5.0);
+        assert_eq!(e.vehicle_lat_acc_mps2, 4.0);
+        assert_eq!(e.wheel_load_reduction, 1.0);
+        assert!((e.derailment_coefficient - 3e3 / 2e4).abs() < 1e-15);
+        assert_eq!(e.wheel_rail_vert_rel_disp_m, 0.02);
     }
 }

@@ -26,8 +26,9 @@ pub struct RunSetup {
     pub duration: f64,
     /// Warnings for the user (e.g. a coarse step).
     pub warnings: Vec<String>,
-    /// Rail transition length at the deck ends (m).
-    pub approach_transition: f64,
+    /// The joint at the deck ends: the approach rail's load-sharing length
+    /// and its bending length (m).
+    pub approach: crate::solver::coupled::ApproachJoint,
 }
 
 /// Options beyond the case.
@@ -243,6 +244,22 @@ pub fn setup_run_shared(
             .in_file(&case.source));
         }
         t_last = t_last.max(t_leave);
+        // A wheelset that starts on the deck or within the joint's reach
+        // starts from the static state while it moves: its first moments
+        // are a start-up transient, not the crossing (docs/DESIGN.md §5).
+        let reach = s.approach_transition_m.max(s.rail_bending_m(&case.bridge));
+        if v.speed > 0.0
+            && v.stop_position.is_none()
+            && let Some(x) = offs
+                .iter()
+                .map(|o| v.entry_position + sign * o)
+                .find(|&x| x > -reach && x < span + reach)
+        {
+            warnings.push(format!(
+                "vehicle {}: a wheelset starts at x = {x:.2} m, on the deck or within {reach} m of a deck end: the run starts from the static state, so its first moments are a start-up transient; start the vehicle further back (entry_position)",
+                i + 1
+            ));
+        }
         let hunting_index = match v.model {
             VehicleModel::ContainerVehicle(_) => {
                 let h = hunting_next;
@@ -303,7 +320,10 @@ pub fn setup_run_shared(
         steps,
         duration,
         warnings,
-        approach_transition: s.approach_transition_m,
+        approach: crate::solver::coupled::ApproachJoint {
+            transition: s.approach_transition_m,
+            rail_bending: s.rail_bending_m(&case.bridge),
+        },
     })
 }
 
@@ -325,7 +345,7 @@ pub fn simulate(
         newmark: setup.newmark,
         steps: setup.steps,
         output_every,
-        approach_transition: setup.approach_transition,
+        approach: setup.approach,
         initial_modal_state: initial,
     };
     let mut stepper = crate::solver::coupled::CoupledStepper::new(&problem);
@@ -339,8 +359,8 @@ pub struct RunResult {
     pub status: crate::solver::coupled::RunStatus,
     /// Maxima of the indicators.
     pub envelope: crate::response::Envelope,
-    /// Simultaneous wheel–rail relative displacements at their worst step.
-    pub wheel_rail_pair: (f64, f64),
+    /// Where and when the geometric derailment utilisation peaked.
+    pub worst_simultaneous: crate::response::SimultaneousWheelRail,
     /// The limits in force.
     pub limits: crate::safety::Limits,
     /// Recorded steps (empty unless a history was asked for).
@@ -417,7 +437,7 @@ pub fn execute(
     };
     Ok(RunResult {
         status,
-        wheel_rail_pair: env_rec.worst_pair,
+        worst_simultaneous: env_rec.worst_simultaneous,
         envelope: env_rec.envelope,
         limits,
         history: hist.steps,
@@ -428,7 +448,7 @@ pub fn execute(
 /// The `summary.json` document of a run.
 pub fn summary_json(case: &Case, setup: &RunSetup, r: &RunResult) -> serde_json::Value {
     use serde_json::json;
-    let (verdicts, derail) = crate::safety::verdicts(&r.envelope, &r.limits, r.wheel_rail_pair);
+    let (verdicts, derail) = crate::safety::verdicts(&r.envelope, &r.limits);
     let mut ind = serde_json::Map::new();
     let mut lim = serde_json::Map::new();
     let mut ver = serde_json::Map::new();
@@ -455,7 +475,14 @@ pub fn summary_json(case: &Case, setup: &RunSetup, r: &RunResult) -> serde_json:
         "indicators": ind,
         "limits": lim,
         "verdict": ver,
-        "wheel_rail_simultaneous_m": [r.wheel_rail_pair.0, r.wheel_rail_pair.1],
+        "wheel_rail_simultaneous": {
+            "t_s": r.worst_simultaneous.t,
+            "wheelset": r.worst_simultaneous.wheelset,
+            "displacements_m": [
+                r.worst_simultaneous.displacements.0,
+                r.worst_simultaneous.displacements.1
+            ],
+        },
         "run": {
             "dt_s": setup.newmark.dt,
             "steps": setup.steps,

@@ -57,10 +57,17 @@ pub struct Limits {
     pub derailment_coefficient: f64,
     /// ΔP/P 0.6 (GB5599-85).
     pub wheel_load_reduction: f64,
+    /// 1: the geometric derailment criterion, both wheel–rail limits
+    /// exceeded at the same instant on the same wheelset (not
+    /// overridable: the two displacement limits set it).
+    pub geometric_derailment_utilisation: f64,
 }
 
+/// Number of indicators.
+pub const N_INDICATORS: usize = 11;
+
 /// Names of the indicators, in table order (snake_case, as in outputs).
-pub const INDICATORS: [&str; 10] = [
+pub const INDICATORS: [&str; N_INDICATORS] = [
     "bridge_vert_deflection_m",
     "bridge_lat_deflection_m",
     "bridge_vert_acc_mps2",
@@ -71,6 +78,7 @@ pub const INDICATORS: [&str; 10] = [
     "wheel_rail_lat_rel_disp_m",
     "derailment_coefficient",
     "wheel_load_reduction",
+    "geometric_derailment_utilisation",
 ];
 
 impl Limits {
@@ -115,11 +123,12 @@ impl Limits {
             )?,
             derailment_coefficient: pick("derailment_coefficient", o.derailment_coefficient, 0.8)?,
             wheel_load_reduction: pick("wheel_load_reduction", o.wheel_load_reduction, 0.6)?,
+            geometric_derailment_utilisation: 1.0,
         })
     }
 
     /// The limits as (name, value) in [`INDICATORS`] order.
-    pub fn values(&self) -> [f64; 10] {
+    pub fn values(&self) -> [f64; N_INDICATORS] {
         [
             self.bridge_vert_deflection_m,
             self.bridge_lat_deflection_m,
@@ -131,13 +140,14 @@ impl Limits {
             self.wheel_rail_lat_rel_disp_m,
             self.derailment_coefficient,
             self.wheel_load_reduction,
+            self.geometric_derailment_utilisation,
         ]
     }
 }
 
 impl Envelope {
     /// The indicator values in [`INDICATORS`] order.
-    pub fn values(&self) -> [f64; 10] {
+    pub fn values(&self) -> [f64; N_INDICATORS] {
         [
             self.bridge_vert_deflection_m,
             self.bridge_lat_deflection_m,
@@ -149,6 +159,7 @@ impl Envelope {
             self.wheel_rail_lat_rel_disp_m,
             self.derailment_coefficient,
             self.wheel_load_reduction,
+            self.geometric_derailment_utilisation,
         ]
     }
 }
@@ -166,15 +177,15 @@ pub struct IndicatorVerdict {
     pub ok: bool,
 }
 
-/// Verdicts of every indicator plus the geometric derailment criterion.
-pub fn verdicts(
-    env: &Envelope,
-    limits: &Limits,
-    wheel_rail_pair: (f64, f64),
-) -> (Vec<(&'static str, IndicatorVerdict)>, bool) {
+/// Verdicts of every indicator; the last, `geometric_derailment_utilisation`,
+/// is the geometric derailment criterion (both wheel–rail limits exceeded
+/// at the same instant on the same wheelset), so that a run and a sweep
+/// judge it by one definition. The bool is true when that criterion is
+/// met (the run derails).
+pub fn verdicts(env: &Envelope, limits: &Limits) -> (Vec<(&'static str, IndicatorVerdict)>, bool) {
     let vals = env.values();
     let lims = limits.values();
-    let list = INDICATORS
+    let list: Vec<_> = INDICATORS
         .iter()
         .zip(vals.iter().zip(lims.iter()))
         .map(|(n, (&v, &l))| {
@@ -189,8 +200,6 @@ pub fn verdicts(
             )
         })
         .collect();
-    // Geometric derailment needs both wheel–rail limits reached together.
-    let derail = wheel_rail_pair.0 >= limits.wheel_rail_vert_rel_disp_m
-        && wheel_rail_pair.1 >= limits.wheel_rail_lat_rel_disp_m;
+    let derail = !list[N_INDICATORS - 1].1.ok;
     (list, derail)
 }

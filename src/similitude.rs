@@ -471,6 +471,7 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
     solver.max_frequency_hz *= s.frequency();
     solver.gravity *= s.acceleration();
     solver.approach_transition_m *= s.length();
+    solver.approach_rail_bending_m = Some(case.solver.rail_bending_m(&case.bridge) * s.length());
     if case.solver.contact == ContactModel::Elastic {
         // Stiffness c_k, creep coefficient (a force) c_F, radius c_l; the
         // creep dashpot 2 f₂₂ / v then scales as c_F / c_v = c_c, and the

@@ -23,7 +23,7 @@ use crate::io::table::{
 use crate::prepare::{PreparedBridge, prepare_bridge};
 use crate::reduction::modal::ModalBasis;
 use crate::run::{RunInputs, RunOptions, execute, setup_run_shared, structural_setup};
-use crate::safety::{INDICATORS, LimitOverrides, Limits};
+use crate::safety::{INDICATORS, LimitOverrides, Limits, N_INDICATORS};
 use crate::solver::coupled::{BridgeModal, RunStatus};
 
 /// Values of an axis: a list, or `{start, stop, step}` (stop included).
@@ -550,7 +550,7 @@ struct Row {
     sample: u64,
     status: String,
     reason: String,
-    values: [f64; 10],
+    values: [f64; N_INDICATORS],
 }
 
 fn cell_coord_values(cell: &Cell) -> (f64, f64, f64, String, String, Vec<Coord>) {
@@ -637,7 +637,7 @@ fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row
         sample,
     };
     let (bridge, basis, modal) = structure;
-    let nan = [f64::NAN; 10];
+    let nan = [f64::NAN; N_INDICATORS];
     let result = (|| -> Result<crate::run::RunResult> {
         let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
         let inputs = RunInputs::draw(&cell.case, bridge, &setup, key)?;
@@ -990,6 +990,7 @@ fn limits_from_manifest(m: &serde_json::Value, path: &Path) -> Result<Limits> {
         wheel_rail_lat_rel_disp_m: get("wheel_rail_lat_rel_disp_m")?,
         derailment_coefficient: get("derailment_coefficient")?,
         wheel_load_reduction: get("wheel_load_reduction")?,
+        geometric_derailment_utilisation: 1.0,
     })
 }
 

@@ -127,12 +127,15 @@ fn lrb_raises_the_wheel_rail_relative_displacement() {
     assert!(q.wheel_rail_lat > 1.05, "{}", q.wheel_rail_lat);
 }
 
-/// With the elastic contact the wheelsets are no longer tied to the rails:
-/// under strong wind the softer LRB bridge sways more and the lateral
-/// wheel–rail relative displacement grows (measured 1.18× at 60 m/s and
-/// 20 m/s; the vertical one is unchanged, 0.999×, and under the
-/// earthquake at 0.1 g the lateral one barely moves, 1.008×).
+/// With the elastic contact the wheelsets are no longer tied to the rails,
+/// so the lateral wheel–rail relative displacement could grow on the
+/// softer LRB bridge under strong wind. Measured LRB/rigid: 1.006 at
+/// 60 m/s and 20 m/s, counted on the deck. The 1.18 measured before came
+/// from the approach: the old joint extrapolated the LRB deck end's
+/// lateral drift and slope over 3 m of approach rail, and the wheels there
+/// counted.
 #[test]
+#[ignore = "does not reproduce: LRB/rigid lateral wheel-rail relative displacement with the elastic contact is 1.006 on the deck (60 m/s wind, 20 m/s); the earlier 1.18 came from the wheels on the approach"]
 fn lrb_raises_the_lateral_wheel_rail_displacement_with_elastic_contact() {
     let q = ratios(
         "elastic contact, wind 60 m/s, 20 m/s",

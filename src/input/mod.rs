@@ -545,9 +545,33 @@ pub struct SolverParams {
     pub contact: ContactModel,
     /// Parameters of the elastic contact, `[case.solver.elastic]`.
     pub elastic: ElasticContactParams,
-    /// Length (m) over which the rail displacement fades from the deck end
-    /// to zero on the approach [3.0]; 0 = a sharp step at the joint.
+    /// Length (m) of the approach rail that shares a wheel's load between
+    /// the deck end and the abutment [3.0]: a wheel at distance d beyond
+    /// the deck end puts s(d) of its load on the deck end's rail node and
+    /// the rest on the abutment, and follows s(d) of that node's
+    /// displacement (s: a C² fade from 1 to 0). 0 = the abutment carries
+    /// every wheel beyond the deck end.
     pub approach_transition_m: f64,
+    /// Length (m) over which the continuous rail bends from the deck end's
+    /// slope to the abutment's level, of the order of a rail's bending
+    /// length on its support [`beam`: 0, the beam is its own rail and
+    /// ends at its support; `act-truss` and `explicit`: 2.0, a crane rail
+    /// on elastic pads]. It keeps the wheel's path C¹ across the joint (a
+    /// kink is an impulse on a kinematically guided wheelset); the deck
+    /// end receives the moment this bending carries, P·r(d)·d for a wheel
+    /// at d. 0 = a sharp kink.
+    pub approach_rail_bending_m: Option<f64>,
+}
+
+impl SolverParams {
+    /// The rail's bending length over the joint (m): the given value, or
+    /// the bridge model's default (see `approach_rail_bending_m`).
+    pub fn rail_bending_m(&self, bridge: &BridgeSpec) -> f64 {
+        self.approach_rail_bending_m.unwrap_or(match bridge {
+            BridgeSpec::Beam(_) => 0.0,
+            BridgeSpec::ActTruss(_) | BridgeSpec::Explicit(_) => 2.0,
+        })
+    }
 }
 
 impl Default for SolverParams {
@@ -564,6 +588,7 @@ impl Default for SolverParams {
             contact: ContactModel::Kinematic,
             elastic: ElasticContactParams::default(),
             approach_transition_m: 3.0,
+            approach_rail_bending_m: None,
         }
     }
 }
@@ -699,13 +724,21 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             .in_file(file));
         }
     }
-    if !(s.approach_transition_m >= 0.0 && s.approach_transition_m.is_finite()) {
-        return Err(Refusal::new(
-            "case.solver.approach_transition_m",
-            s.approach_transition_m,
-            "must be zero or positive (m)",
-        )
-        .in_file(file));
+    for (k, v) in [
+        ("approach_transition_m", s.approach_transition_m),
+        (
+            "approach_rail_bending_m",
+            s.approach_rail_bending_m.unwrap_or(0.0),
+        ),
+    ] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(Refusal::new(
+                format!("case.solver.{k}"),
+                v,
+                "must be zero or positive and finite (m)",
+            )
+            .in_file(file));
+        }
     }
     pos("gravity", s.gravity)?;
     pos("max_frequency_hz", s.max_frequency_hz)?;

@@ -270,8 +270,9 @@ impl ContactTemplate {
     /// The generalised rows (vertical, then lateral and roll as `coords`
     /// asks) of a wheelset at x, with half contact distance `half`: on
     /// the deck from the element's Hermite functions; on the approach
-    /// within `transition` of a deck end from the end node's displacement
-    /// and slope, faded as in [`rail_weights`]; beyond it, none. Some(on
+    /// within the joint's reach of a deck end from the end node's
+    /// displacement and slope, weighted as [`ApproachJoint`] says; beyond
+    /// it, none. Some(on
     /// the bridge), or None, with `rows` untouched, when x's element has
     /// no template (the caller takes the general path).
     ///
@@ -283,7 +284,7 @@ impl ContactTemplate {
         x: f64,
         half: f64,
         coords: (bool, bool),
-        transition: f64,
+        joint: ApproachJoint,
         rows: &mut [Vec<(usize, f64)>],
         block: &mut Option<WheelsetBlock>,
     ) -> Option<bool> {
@@ -299,18 +300,20 @@ impl ContactTemplate {
             } else {
                 (x - x1, x - x1)
             };
-            if dist >= transition {
+            if dist >= joint.reach() {
                 for row in rows.iter_mut() {
                     row.clear();
                 }
                 *block = None;
                 return Some(false);
             }
-            let s = approach_fade(dist, transition);
+            // The approach rail (see `ApproachJoint`): a share s on the
+            // end node's displacement, r·Δx on its slope.
+            let (s, sl) = joint.weights(dist, dx);
             if x < x0 {
-                (0, [s, dx * s, 0.0, 0.0])
+                (0, [s, sl, 0.0, 0.0])
             } else {
-                (n - 2, [0.0, 0.0, s, dx * s])
+                (n - 2, [0.0, 0.0, s, sl])
             }
         } else {
             // Element k with xs(k) ≤ x ≤ xs(k+1), as `interpolate_into`
@@ -375,11 +378,55 @@ impl ContactTemplate {
     }
 }
 
-/// The C² smooth fade s = ξ³(10 − 15ξ + 6ξ²), ξ = 1 − dist/transition, of
-/// the rail displacement on the approach: one at the deck end, zero with
-/// zero slope and curvature where the transition ends.
-fn approach_fade(dist: f64, transition: f64) -> f64 {
-    let xi = 1.0 - dist / transition;
+/// The joint between a deck end and its approach (docs/DESIGN.md §3.3).
+///
+/// The rail is continuous over the joint; beyond the deck end it runs on
+/// the abutment. A wheel at distance d beyond the deck end rides on
+///
+///   u(d) = s(d)·u_e + r(d)·θ_e·Δx,   Δx = x − x_e (±d),
+///
+/// with u_e, θ_e the displacement and slope of the deck end's rail node,
+/// s a C² fade from 1 to 0 over `transition` and r one over
+/// `rail_bending`. By virtue of work the wheel's load P goes where the
+/// rail takes it: s·P onto the deck end's node, (1 − s)·P onto the
+/// abutment, and the moment P·r·Δx that the rail's bending carries into
+/// the deck end. The second term keeps the path's slope continuous at
+/// the joint (u'(x_e) = θ_e), so a kinematically guided wheel meets no
+/// kink; its length is the rail's own bending length, short beside the
+/// span, so the moment it carries is small (a wheel beyond a deck end
+/// does not lift the span as an overhang would).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApproachJoint {
+    /// Load-sharing length of the approach rail (m).
+    pub transition: f64,
+    /// Bending length of the rail over the joint (m).
+    pub rail_bending: f64,
+}
+
+impl ApproachJoint {
+    /// How far beyond a deck end a wheel still touches the deck (m).
+    pub fn reach(&self) -> f64 {
+        self.transition.max(self.rail_bending)
+    }
+
+    /// The weights (on u_e, on θ_e) of a wheel at `dist` > 0 beyond the
+    /// deck end, at `dx` = x − x_e.
+    fn weights(&self, dist: f64, dx: f64) -> (f64, f64) {
+        let fade = |len: f64| {
+            if dist < len {
+                approach_fade(dist, len)
+            } else {
+                0.0
+            }
+        };
+        (fade(self.transition), fade(self.rail_bending) * dx)
+    }
+}
+
+/// The C² smooth fade s = ξ³(10 − 15ξ + 6ξ²), ξ = 1 − dist/len: one at
+/// the deck end, zero with zero slope and curvature at `len`.
+fn approach_fade(dist: f64, len: f64) -> f64 {
+    let xi = 1.0 - dist / len;
     xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi)
 }
 
@@ -951,8 +998,19 @@ pub struct StepOutput {
     pub wheel_rail_vert: f64,
     /// Largest |lateral wheel–rail relative displacement| this step (m).
     pub wheel_rail_lat: f64,
-    /// Whether each wheelset is on the bridge.
+    /// Per wheelset of every vehicle (in `contact` order): its own
+    /// (|vertical|, |lateral|) wheel–rail relative displacement this step
+    /// (m); the vertical one includes the roll at the wheel, |u_y| + |φ b|.
+    pub wheel_rail: Vec<(f64, f64)>,
+    /// Whether each wheelset is coupled to the bridge (on the deck or on
+    /// an approach transition).
     pub on_bridge: Vec<bool>,
+    /// Whether each wheelset is on the deck itself, between the deck ends
+    /// of its line: the window of the wheel indicators.
+    pub on_deck: Vec<bool>,
+    /// Whether each vehicle has a wheelset on the deck: the window of the
+    /// car-body indicators.
+    pub vehicle_on_deck: Vec<bool>,
 }
 
 /// Receives every recorded step.
@@ -1311,9 +1369,8 @@ pub struct CoupledProblem<'a> {
     pub steps: usize,
     /// Record every this many steps.
     pub output_every: usize,
-    /// Length (m) over which the rail displacement fades from the deck end
-    /// to zero on the approach.
-    pub approach_transition: f64,
+    /// The joint between each deck end and its approach.
+    pub approach: ApproachJoint,
     /// Bridge modal state (q, q̇, q̈) added at t = 0 (the wind pre-run).
     pub initial_modal_state: Option<&'a (Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
@@ -1395,14 +1452,16 @@ pub struct CoupledStepper {
     f: Vec<f64>,
     on: Vec<bool>,
     veh_x: Vec<(f64, f64)>,
+    /// Per vehicle: the deck ends (x₀, x₁) of its line's rails (m), or
+    /// None when the line has no rail.
+    deck: Vec<Option<(f64, f64)>>,
     out: StepOutput,
 }
 
 /// The rail displacement weights at x of one rail of a line, into `out`
-/// (`tmp`: scratch). Beyond the deck the rail runs on the approach: it
-/// follows the deck end's displacement and fades to zero over the
-/// transition length, as a continuous rail bridging the joint would,
-/// instead of dropping a wheel onto the deck's end flexibility.
+/// (`tmp`: scratch). Beyond the deck the rail runs on the approach, as
+/// [`ApproachJoint`] describes: a share of the deck end's displacement
+/// and the rail's bending from the deck end's slope.
 fn rail_weights(
     p: &CoupledProblem<'_>,
     line: u32,
@@ -1416,7 +1475,6 @@ fn rail_weights(
         return;
     };
     let (x0, x1) = rail_extent(p.model, rail);
-    let lt = p.approach_transition;
     let (xe, dist) = if x < x0 {
         (x0, x0 - x)
     } else if x > x1 {
@@ -1426,22 +1484,18 @@ fn rail_weights(
     };
     if dist == 0.0 {
         interpolate_into(p.model, &p.assembled.dof_map, rail, x, out);
-    } else if dist < lt {
-        // u(x) = s(ξ)·[u(x_e) + u'(x_e)(x − x_e)] with the C² smooth step
-        // s = ξ³(10 − 15ξ + 6ξ²): displacement and slope continuous at the
-        // joint, displacement, slope and curvature zero where the
-        // transition ends.
-        let sfac = approach_fade(dist, lt);
+    } else if dist < p.approach.reach() {
+        // u(x) = s·u(x_e) + r·u'(x_e)·(x − x_e) (see `ApproachJoint`).
+        let (sfac, slope) = p.approach.weights(dist, x - xe);
         interpolate_into(p.model, &p.assembled.dof_map, rail, xe, tmp);
-        let dx = x - xe;
         out.vertical
             .extend(tmp.vertical.iter().map(|&(q, v)| (q, v * sfac)));
         out.vertical
-            .extend(tmp.vertical_slope.iter().map(|&(q, v)| (q, v * dx * sfac)));
+            .extend(tmp.vertical_slope.iter().map(|&(q, v)| (q, v * slope)));
         out.lateral
             .extend(tmp.lateral.iter().map(|&(q, v)| (q, v * sfac)));
         out.lateral
-            .extend(tmp.lateral_slope.iter().map(|&(q, v)| (q, v * dx * sfac)));
+            .extend(tmp.lateral_slope.iter().map(|&(q, v)| (q, v * slope)));
     }
 }
 
@@ -1612,6 +1666,17 @@ impl CoupledStepper {
             f: vec![0.0; m],
             on: Vec::with_capacity(m),
             veh_x: Vec::with_capacity(p.vehicles.len()),
+            deck: p
+                .vehicles
+                .iter()
+                .map(|v| {
+                    let rail = p
+                        .model
+                        .rail(v.line, RailSide::Left)
+                        .or_else(|| p.model.rail(v.line, RailSide::Right))?;
+                    Some(rail_extent(p.model, rail))
+                })
+                .collect(),
             out: StepOutput::default(),
         }
     }
@@ -1783,7 +1848,7 @@ impl CoupledStepper {
                         x,
                         mm.half_contact,
                         coords,
-                        p.approach_transition,
+                        p.approach,
                         &mut self.grow[span.clone()],
                         &mut block,
                     )
@@ -2313,12 +2378,24 @@ impl CoupledStepper {
         o.body_vert_acc.resize(nveh, f64::NAN);
         o.body_lat_acc.resize(nveh, f64::NAN);
         o.contact.clear();
+        o.wheel_rail.clear();
+        o.on_deck.clear();
+        o.vehicle_on_deck.clear();
         o.wheel_rail_vert = 0.0;
         o.wheel_rail_lat = 0.0;
         let (f, r) = (&self.f, &self.r);
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let mm = &veh.matrices;
+            let xc = self.veh_x[vi].0;
+            let mut any_on_deck = false;
+            for ws in &mm.wheelsets {
+                let x = xc + veh.kinematics.sign * ws.offset;
+                let on = self.deck[vi].is_some_and(|(x0, x1)| x0 <= x && x <= x1);
+                any_on_deck |= on;
+                o.on_deck.push(on);
+            }
+            o.vehicle_on_deck.push(any_on_deck);
             if let Some(y) = mm.body_vertical {
                 o.body_vert_disp[vi] = self.v[vi][y];
                 o.body_vert_acc[vi] = self.va[vi][y] + ag[0];
@@ -2342,15 +2419,14 @@ impl CoupledStepper {
                     Some(off) => self.v[vi][off + c] - self.w[vi][c],
                     None => r[base + c],
                 };
-                o.wheel_rail_vert = o.wheel_rail_vert.max(
-                    rel(ws.y).abs()
-                        + ws.roll
-                            .map(|c| (rel(c) * mm.half_contact).abs())
-                            .unwrap_or(0.0),
-                );
-                if let Some(z) = ws.z {
-                    o.wheel_rail_lat = o.wheel_rail_lat.max(rel(z).abs());
-                }
+                let vert = rel(ws.y).abs()
+                    + ws.roll
+                        .map(|c| (rel(c) * mm.half_contact).abs())
+                        .unwrap_or(0.0);
+                let lat = ws.z.map(|z| rel(z).abs()).unwrap_or(0.0);
+                o.wheel_rail.push((vert, lat));
+                o.wheel_rail_vert = o.wheel_rail_vert.max(vert);
+                o.wheel_rail_lat = o.wheel_rail_lat.max(lat);
             }
             base += mm.n_wheel();
         }
@@ -2397,10 +2473,10 @@ mod tests {
             newmark: setup.newmark,
             steps: 0,
             output_every: 1,
-            approach_transition: setup.approach_transition,
+            approach: setup.approach,
             initial_modal_state: None,
         };
-        assert!(p.approach_transition > 0.0);
+        assert!(p.approach.transition > 0.0 && p.approach.rail_bending > 0.0);
         let veh = &setup.vehicles[0];
         let half = veh.matrices.half_contact;
         let mut interp: [RailInterpolation; 3] = Default::default();
@@ -2416,7 +2492,7 @@ mod tests {
                 ..veh.clone()
             };
             let (x0, x1) = (tpl.xs[0], *tpl.xs.last().unwrap());
-            let lt = p.approach_transition;
+            let lt = p.approach.reach();
             // A fine sweep plus every station exactly.
             let mut xs: Vec<f64> = (0..=4000)
                 .map(|i| x0 - lt - 1.0 + (x1 - x0 + 2.0 * lt + 2.0) * i as f64 / 4000.0)
@@ -2439,7 +2515,7 @@ mod tests {
                     br.generalise(&rows[c], &mut acc, &mut touched, &mut grow[c]);
                 }
                 let mut block = None;
-                let got = tpl.rows(x, half, (true, true), lt, &mut fast, &mut block);
+                let got = tpl.rows(x, half, (true, true), p.approach, &mut fast, &mut block);
                 assert_eq!(got, Some(on), "x = {x}");
                 for c in 0..3 {
                     assert_eq!(fast[c].len(), grow[c].len(), "x = {x}, row {c}");
@@ -2479,7 +2555,17 @@ mod tests {
         let place = |x: f64| {
             let mut rows = vec![Vec::new(); 3];
             let mut block = None;
-            tpl.rows(x, half, (true, true), 3.0, &mut rows, &mut block);
+            tpl.rows(
+                x,
+                half,
+                (true, true),
+                ApproachJoint {
+                    transition: 3.0,
+                    rail_bending: 0.5,
+                },
+                &mut rows,
+                &mut block,
+            );
             (rows, block.expect("block"))
         };
         let mut worst: f64 = 0.0;
