@@ -104,8 +104,9 @@ pub enum SafetyRule {
 }
 
 impl SafetyRule {
-    /// Refuses an exceedance fraction outside (0, 1].
-    fn validate(&self) -> Result<(), AggregateError> {
+    /// Refuses an exceedance fraction outside (0, 1] (the sweep planner
+    /// calls this before anything runs).
+    pub fn validate(&self) -> Result<(), AggregateError> {
         if let SafetyRule::ExceedanceBelow { fraction } = *self
             && !(fraction > 0.0 && fraction <= 1.0)
         {
@@ -393,7 +394,21 @@ pub fn aggregate_cells(
 ) -> Result<Table, AggregateError> {
     samples.validate().map_err(table_err)?;
     rule.validate()?;
-    let limit_values = resolve_limits(limits)?;
+    resolve_limits(limits)?;
+    aggregate_cells_per_cell(samples, &|_| limits.to_vec(), rule)
+}
+
+/// [`aggregate_cells`] with limits that depend on the cell: `limits_of(c)`
+/// gives the limits of cell `c` (e.g. L/900 of that cell's own span when
+/// the span is a sweep axis). Each cell's limits are checked as in
+/// [`aggregate_cells`].
+pub fn aggregate_cells_per_cell(
+    samples: &Table,
+    limits_of: &dyn Fn(u64) -> Vec<(String, f64)>,
+    rule: SafetyRule,
+) -> Result<Table, AggregateError> {
+    samples.validate().map_err(table_err)?;
+    rule.validate()?;
     let cell = u64_col(samples, "cell")?;
     let status = str_col(samples, "status")?;
     let indicators: Vec<&[f64]> = INDICATORS
@@ -422,6 +437,13 @@ pub fn aggregate_cells(
     let mut gov_util = Vec::with_capacity(n_cells);
 
     for (&c, rows) in &groups {
+        let limit_values = resolve_limits(&limits_of(c)).map_err(|e| match e {
+            AggregateError::BadValue { column, detail } => AggregateError::BadValue {
+                column,
+                detail: format!("cell {c}: {detail}"),
+            },
+            other => other,
+        })?;
         let first = rows[0];
         for name in &coords {
             let col = samples.column(name).expect("coordinate column exists");
@@ -804,9 +826,10 @@ type MdCell = Box<dyn Fn(usize) -> String>;
 /// `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`. The plot title is
 /// `title` (or a description of the statistic when empty) followed by the
 /// group. Errors: missing or mistyped columns, a non-finite `limit` or
-/// coordinate, two cells at the same grid point of one plot, or a plot that
-/// cannot be drawn (fewer than two speeds or `y_axis` values, no finite
-/// value).
+/// coordinate, or two cells at the same grid point of one plot. A plot that
+/// cannot be drawn (every cell of the slice failed, fewer than two speeds
+/// or `y_axis` values) is an SVG holding the title and a note saying why:
+/// a plot never fails a sweep.
 pub fn safety_zone_plots(
     cells: &Table,
     statistic: &str,
@@ -937,9 +960,20 @@ pub fn safety_zone_plots(
         plot.limit = Some(limit);
         plot.limit_label = format!("limit {}{unit_sfx}", fmt_num(limit));
         plot.show_points = true;
-        let svg = plot
-            .to_svg(PLOT_WIDTH, PLOT_HEIGHT)
-            .map_err(|e| AggregateError::Plot(format!("{stem}: {e}")))?;
+        // A plot never fails a sweep: a slice where every cell failed (or
+        // that cannot be drawn for another reason) becomes a note.
+        let svg = if !plot.z.iter().flatten().any(|v| v.is_finite()) {
+            note_svg(
+                &plot.title,
+                "no data: every cell of this slice failed (diverged or errored), \
+                 so there is no statistic to draw; see samples.parquet (status, reason)",
+            )
+        } else {
+            match plot.to_svg(PLOT_WIDTH, PLOT_HEIGHT) {
+                Ok(svg) => svg,
+                Err(e) => note_svg(&plot.title, &format!("the plot could not be drawn: {e}")),
+            }
+        };
         out.push((stem, svg));
     }
     Ok(out)
@@ -948,6 +982,47 @@ pub fn safety_zone_plots(
 // ---------------------------------------------------------------------------
 // Helpers: columns, values, grouping, labels
 // ---------------------------------------------------------------------------
+
+/// A plot-sized SVG holding only a title and a note, in place of a plot
+/// that cannot be drawn.
+fn note_svg(title: &str, note: &str) -> String {
+    let esc = |s: &str| {
+        s.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+            .replace('"', "&quot;")
+    };
+    // Wrap the note at about 80 characters.
+    let mut lines: Vec<String> = vec![String::new()];
+    for word in note.split_whitespace() {
+        let last = lines.last_mut().expect("one line");
+        if !last.is_empty() && last.len() + word.len() > 80 {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLOT_WIDTH}\" height=\"{PLOT_HEIGHT}\" viewBox=\"0 0 {PLOT_WIDTH} {PLOT_HEIGHT}\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
+         <text x=\"{}\" y=\"30\" font-family=\"sans-serif\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n",
+        PLOT_WIDTH / 2.0,
+        esc(title)
+    );
+    for (i, l) in lines.iter().enumerate() {
+        let _ = writeln!(
+            svg,
+            "<text x=\"40\" y=\"{}\" font-family=\"sans-serif\" font-size=\"13\" fill=\"#555\">{}</text>",
+            PLOT_HEIGHT / 2.0 + 18.0 * i as f64,
+            esc(l)
+        );
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
 
 /// One value of a coordinate column, totally ordered (floats by
 /// `total_cmp`, −0 folded into +0) so that it can key a map.
@@ -2092,11 +2167,33 @@ mod tests {
         assert!(plots[1].1.contains(r#"class="missing""#));
         assert!(plots[1].1.contains("bridge lateral acceleration, p95"));
 
-        // PGA as y: constant 0 → cannot draw a map.
-        assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "pga_g", 1.4, ""),
-            Err(AggregateError::Plot(_))
-        ));
+        // PGA as y: constant 0 → cannot draw a map: a note instead, never
+        // an error (a plot must not fail a sweep).
+        let notes = safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "pga_g", 1.4, "")
+            .expect("a note, not an error");
+        assert!(
+            notes
+                .iter()
+                .all(|(_, svg)| svg.contains("could not be drawn"))
+        );
+        // Every cell of a slice failed: a "no data" note.
+        let mut failed = cells.clone();
+        if let Some(ColumnData::F64(v)) = failed
+            .columns
+            .iter_mut()
+            .find(|(n, _)| n == "bridge_lat_acc_mps2_p95")
+            .map(|(_, c)| c)
+        {
+            v.iter_mut().for_each(|x| *x = f64::NAN);
+        }
+        let notes = safety_zone_plots(&failed, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "")
+            .expect("notes");
+        assert_eq!(notes.len(), 2);
+        assert!(
+            notes
+                .iter()
+                .all(|(_, svg)| svg.contains("every cell of this slice failed"))
+        );
         // Unknown statistic / axis.
         assert!(matches!(
             safety_zone_plots(&cells, "bridge_lat_acc_p95", "wind_mps", 1.4, ""),

@@ -45,7 +45,25 @@ pub enum VbcvError {
     /// The eigensolver failed.
     #[error("eigensolver: {0}")]
     Eigen(String),
-    /// A file could not be read or written.
+    /// An input file could not be read: missing, a directory, not UTF-8 or
+    /// unreadable. Exit code 2: the input is at fault, nothing is written.
+    #[error("{}: cannot read this input: {source}", path.display())]
+    Input {
+        /// The path as given.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An input file was read but is not what it should be (a corrupt
+    /// Parquet file, a manifest that is not JSON). Exit code 2.
+    #[error("{}: {detail}", path.display())]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// An output could not be written (I/O). Exit code 3.
     #[error("{}: {source}", path.display())]
     Io {
         /// The path as resolved.
@@ -53,9 +71,57 @@ pub enum VbcvError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// An output could not be written.
-    #[error("{0}")]
-    Output(String),
+    /// An output could not be written (an encoder or a writer failed for
+    /// another reason than I/O). Exit code 3.
+    #[error("cannot write {}: {detail}", path.display())]
+    Write {
+        /// The output file or folder.
+        path: PathBuf,
+        /// What failed.
+        detail: String,
+    },
+    /// The output folder is being written by another vbcv process (its
+    /// lock file names the holder). Exit code 3: the output cannot be
+    /// written now; nothing in the folder was touched.
+    #[error("{}: the folder is in use by another vbcv process ({holder}); wait for it to finish, or, if it is gone, remove {}", dir.display(), dir.join(crate::io::folder::LOCK_NAME).display())]
+    Locked {
+        /// The output folder.
+        dir: PathBuf,
+        /// Who holds the lock (pid, host, start time), as recorded.
+        holder: String,
+    },
+    /// An internal invariant failed: a bug in vbcv. Exit code 1.
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+impl VbcvError {
+    /// An output-writing error of the table layer, as a typed error
+    /// (plain I/O stays [`VbcvError::Io`]).
+    pub fn from_write(path: &std::path::Path, e: crate::io::table::TableError) -> Self {
+        match e {
+            crate::io::table::TableError::Io { path, source } => VbcvError::Io { path, source },
+            other => VbcvError::Write {
+                path: path.to_path_buf(),
+                detail: other.to_string(),
+            },
+        }
+    }
+
+    /// An input-reading error of the table layer: a missing or unreadable
+    /// file is [`VbcvError::Input`], a corrupt one [`VbcvError::BadFile`].
+    pub fn from_read(path: &std::path::Path, e: crate::io::table::TableError) -> Self {
+        match e {
+            crate::io::table::TableError::Io { source, .. } => VbcvError::Input {
+                path: path.to_path_buf(),
+                source,
+            },
+            other => VbcvError::BadFile {
+                path: path.to_path_buf(),
+                detail: other.to_string(),
+            },
+        }
+    }
 }
 
 /// Short alias for results of the library.
@@ -100,11 +166,19 @@ impl Refusal {
 
 impl VbcvError {
     /// The process exit code for this error (see the README): 2 for bad
-    /// input or a model that cannot be analysed, 3 for I/O failures.
+    /// input or a model that cannot be analysed, 3 for an output that could
+    /// not be written, 1 for an internal error.
     pub fn exit_code(&self) -> i32 {
         match self {
-            VbcvError::Io { .. } | VbcvError::Output(_) => 3,
-            _ => 2,
+            VbcvError::Io { .. } | VbcvError::Write { .. } | VbcvError::Locked { .. } => 3,
+            VbcvError::Internal(_) => 1,
+            VbcvError::Toml { .. }
+            | VbcvError::Invalid { .. }
+            | VbcvError::Singular { .. }
+            | VbcvError::TooManyModes { .. }
+            | VbcvError::Eigen(_)
+            | VbcvError::Input { .. }
+            | VbcvError::BadFile { .. } => 2,
         }
     }
 }

@@ -466,9 +466,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let plan = vbcv::sweep::plan_sweep(&file)?;
             let (si, sn) = parse_shard(&shard, &file)?;
+            let opts = vbcv::sweep::SweepOptions {
+                out: out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name)),
+                threads,
+                shard: (si, sn),
+                resume,
+                progress: true,
+            };
+            if threads == Some(0) {
+                anyhow::bail!(VbcvError::Invalid {
+                    file: file.clone(),
+                    key: "--threads".into(),
+                    value: "0".into(),
+                    reason: "at least one thread (leave --threads out for all cores)".into(),
+                });
+            }
             let total = plan.cells.len() as u64 * plan.samples;
-            let mine = (0..total).filter(|i| (*i as usize) % sn == si).count();
-
+            let mine = total / sn as u64 + u64::from((si as u64) < total % sn as u64);
             eprintln!(
                 "{}: {} cells × {} samples = {} samples ({} in shard {}/{}), seed {}",
                 plan.name,
@@ -480,50 +494,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 sn,
                 plan.seed
             );
-            // Estimate from a short probe of the first cell.
-            if let Some(c) = plan.cells.first() {
-                let t0 = std::time::Instant::now();
-                let b = prepared(&c.case)?;
-                let setup = vbcv::run::setup_run(&c.case, &b, vbcv::run::RunOptions::default())?;
-                let prep = t0.elapsed().as_secs_f64();
-                let inputs = vbcv::run::RunInputs::draw(
-                    &c.case,
-                    &b,
-                    &setup,
-                    vbcv::excitation::seeding::SampleKey {
-                        base_seed: plan.seed,
-                        cell: 0,
-                        sample: 0,
-                    },
-                )?;
-                let t1 = std::time::Instant::now();
-                let _ = vbcv::run::execute(&c.case, &b, &setup, &inputs, false)?;
-                let one = t1.elapsed().as_secs_f64();
-                let threads = threads.unwrap_or_else(|| {
-                    std::thread::available_parallelism()
-                        .map(|n| n.get())
-                        .unwrap_or(1)
-                }) as f64;
-                eprintln!(
-                    "estimate: {:.1} s per sample, about {:.0} s on {} thread(s) (+{:.1} s model set-up per structure)",
-                    one,
-                    one * mine as f64 / threads,
-                    threads,
-                    prep
-                );
+            // Every structure and every cell's run is set up and checked
+            // before anything is written.
+            let prepared = vbcv::sweep::prepare_sweep(&plan)?;
+            for w in &prepared.warnings {
+                eprintln!("warning: {w}");
             }
+            // Estimate from one probe sample of the first cell, excitation
+            // generation included, scaled by each cell's step count.
+            let probe = vbcv::sweep::probe_sample(&plan, &prepared)?;
+            let threads_n = threads.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            let est = vbcv::sweep::estimate_seconds(&plan, &prepared, probe, threads_n, (si, sn));
+            eprintln!(
+                "estimate: {:.2} s per sample (cell 0), about {} on {} thread(s) ({} structure(s) set up in {:.1} s)",
+                probe,
+                human_duration(est),
+                threads_n,
+                prepared.structures_count,
+                prepared.setup_time_s
+            );
             if dry_run {
                 return Ok(());
             }
-            let out = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
-            let opts = vbcv::sweep::SweepOptions {
-                out: out.clone(),
-                threads,
-                shard: (si, sn),
-                resume,
-                progress: true,
-            };
-            let o = vbcv::sweep::run_sweep(&plan, &opts)?;
+            let o = vbcv::sweep::run_prepared(&plan, &prepared, &opts)?;
             println!(
                 "{}: {} samples run, {} resumed, {} failed, in {:.1} s ({:.2} samples/s)",
                 plan.name,
@@ -611,6 +608,19 @@ fn parse_shard(text: &str, file: &std::path::Path) -> anyhow::Result<(usize, usi
         return Err(bad().into());
     }
     Ok((i, n))
+}
+
+/// Seconds as a readable duration (s, min, h, days).
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 172_800.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.1} days", s / 86_400.0)
+    }
 }
 
 fn mode_text(case: &Case) -> String {

@@ -198,21 +198,30 @@ pub struct SweepResults {
     pub manifest: serde_json::Value,
 }
 
+/// A committed paper sweep that is not what the report expects (a column
+/// or a cell missing, statistics that disagree): its folder is the input.
 fn out_err(e: impl std::fmt::Display) -> VbcvError {
-    VbcvError::Output(e.to_string())
+    VbcvError::BadFile {
+        path: PathBuf::from("results/paper_*"),
+        detail: e.to_string(),
+    }
 }
 
 /// Reads `cells.parquet`, `samples.parquet` and `manifest.json` of `dir`.
 pub fn load_results(dir: &Path) -> Result<SweepResults> {
-    let (cells, _) = read_parquet(&dir.join("cells.parquet")).map_err(out_err)?;
-    let (samples, _) = read_parquet(&dir.join("samples.parquet")).map_err(out_err)?;
+    let cp = dir.join("cells.parquet");
+    let (cells, _) = read_parquet(&cp).map_err(|e| VbcvError::from_read(&cp, e))?;
+    let sp = dir.join("samples.parquet");
+    let (samples, _) = read_parquet(&sp).map_err(|e| VbcvError::from_read(&sp, e))?;
     let mp = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&mp).map_err(|source| VbcvError::Io {
+    let text = std::fs::read_to_string(&mp).map_err(|source| VbcvError::Input {
         path: mp.clone(),
         source,
     })?;
-    let manifest =
-        serde_json::from_str(&text).map_err(|e| out_err(format!("{}: {e}", mp.display())))?;
+    let manifest = serde_json::from_str(&text).map_err(|e| VbcvError::BadFile {
+        path: mp.clone(),
+        detail: format!("not JSON: {e}"),
+    })?;
     Ok(SweepResults {
         dir: dir.to_path_buf(),
         cells,
@@ -860,7 +869,7 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
     // ---------------- Table 3
     let t3 = table3(&val)?;
     let p = opts.out.join("table3.csv");
-    write_csv(&p, &table3_csv(&t3)?).map_err(out_err)?;
+    write_csv(&p, &table3_csv(&t3)?).map_err(|e| VbcvError::from_write(&p, e))?;
     files.push(p);
     let _ = writeln!(w, "{}\n", SECTIONS[1]);
     let _ = writeln!(
@@ -1130,7 +1139,7 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
                 .map_err(|e| out_err(format!("zone plot: {e}")))?
             {
                 let p = opts.out.join(format!("{stem}.svg"));
-                write_atomic(&p, svg.as_bytes()).map_err(out_err)?;
+                write_atomic(&p, svg.as_bytes()).map_err(|e| VbcvError::from_write(&p, e))?;
                 files.push(p);
                 svgs.insert(stem, ());
             }
@@ -1519,7 +1528,7 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
     );
 
     let p = opts.out.join("REPORT.md");
-    write_atomic(&p, md.as_bytes()).map_err(out_err)?;
+    write_atomic(&p, md.as_bytes()).map_err(|e| VbcvError::from_write(&p, e))?;
     files.push(p);
     Ok(PaperReport {
         files,

@@ -641,8 +641,9 @@ pub fn write_scaled_case(case: &Case, scale: f64, out: &Path) -> Result<Vec<Path
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
-        .ok_or_else(|| {
-            VbcvError::Output(format!("{}: the path has no file name", out.display()))
+        .ok_or_else(|| VbcvError::Write {
+            path: out.to_path_buf(),
+            detail: "the path has no file name".into(),
         })?;
     let scaled = scale_case(case, scale, &stem)?;
     let dir = match out.parent() {
@@ -653,11 +654,11 @@ pub fn write_scaled_case(case: &Case, scale: f64, out: &Path) -> Result<Vec<Path
     for (name, text) in &scaled.files {
         let p = dir.join(name);
         crate::io::table::write_atomic(&p, text.as_bytes())
-            .map_err(|e| VbcvError::Output(e.to_string()))?;
+            .map_err(|e| VbcvError::from_write(&p, e))?;
         written.push(p);
     }
     crate::io::table::write_atomic(out, scaled.toml.as_bytes())
-        .map_err(|e| VbcvError::Output(e.to_string()))?;
+        .map_err(|e| VbcvError::from_write(out, e))?;
     written.insert(0, out.to_path_buf());
     Ok(written)
 }
@@ -666,7 +667,7 @@ pub fn write_scaled_case(case: &Case, scale: f64, out: &Path) -> Result<Vec<Path
 const PRESCRIBED_STEP_REASON: &str = "the coupled solver differentiates the prescribed wheel motion (irregularity, hunting) with a fixed spatial step of 0.1 m (solver::coupled), which does not scale with c_l, so the model's ṙ and r̈ would be smoothed over 0.1 m / c_l of the prototype (at 1:30 this changed the peak accelerations by 0.1–0.3 % with hunting and 2.5 % with a 9 m-wavelength profile)";
 
 fn to_value<T: serde::Serialize>(v: &T) -> Result<Value> {
-    serde_json::to_value(v).map_err(|e| VbcvError::Output(format!("similitude: {e}")))
+    serde_json::to_value(v).map_err(|e| VbcvError::Internal(format!("similitude: {e}")))
 }
 
 /// A TOML key, quoted unless bare.

@@ -1,11 +1,18 @@
-//! The sweep engine (DESIGN §7): a grid planner over any case key with the
-//! named shortcuts `speed`, `wind`, `pga`, `support` and `running`; a rayon
-//! pool over cells × samples with per-sample seeds; rows streamed to Parquet
-//! in batches (part files, so a killed sweep resumes where it stopped);
+//! The sweep engine: a grid planner over any case key with the named
+//! shortcuts `speed`, `wind`, `pga`, `support` and `running`; a rayon pool
+//! over cells × samples with per-sample seeds; rows streamed to Parquet in
+//! batches (part files, so a killed sweep resumes where it stopped);
 //! sharding; and the aggregation into cells, speed limits, safety zones and
 //! a manifest.
+//!
+//! Every input is checked before the output folder is touched:
+//! [`plan_sweep`] builds and validates every cell's case, [`prepare_sweep`]
+//! sets up every structure and every cell's run (step, duration, records,
+//! profiles). Only then does [`run_prepared`] lock the folder (see
+//! [`crate::io::folder`]) and write the new result set, which replaces the
+//! old one as a whole.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -16,6 +23,7 @@ use crate::aggregate::{self, SafetyRule};
 use crate::error::{Refusal, Result, VbcvError};
 use crate::excitation::seeding::SampleKey;
 use crate::input::{Case, RawFile, validate_case};
+use crate::io::folder::{FolderLock, MANIFEST_NAME};
 use crate::io::table::{
     ColumnData, ColumnKind, ParquetStreamWriter, Table, read_parquet, write_atomic, write_csv,
     write_parquet,
@@ -25,6 +33,16 @@ use crate::reduction::modal::ModalBasis;
 use crate::run::{RunInputs, RunOptions, execute, setup_run_shared, structural_setup};
 use crate::safety::{INDICATORS, LimitOverrides, Limits};
 use crate::solver::coupled::{BridgeModal, RunStatus};
+
+/// Most values one axis may have.
+pub const MAX_AXIS_VALUES: usize = 10_000;
+/// Most cells a grid may have (every cell's case is held in memory).
+pub const MAX_CELLS: usize = 100_000;
+/// Most Monte Carlo samples per cell.
+pub const MAX_SAMPLES_PER_CELL: u64 = 1_000_000;
+/// Most samples a sweep may have in all (cells × samples): at the fastest
+/// about 20 ms a sample, this is days of work on two cores.
+pub const MAX_SAMPLES: u64 = 10_000_000;
 
 /// Values of an axis: a list, or `{start, stop, step}` (stop included).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -104,8 +122,17 @@ struct RawGrid {
 pub enum Coord {
     /// A number.
     Num(f64),
-    /// A name.
+    /// A name (or a non-numeric value as TOML text, e.g. `[1.0, 2.0]`).
     Text(String),
+}
+
+impl std::fmt::Display for Coord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Coord::Num(x) => write!(f, "{x}"),
+            Coord::Text(s) => f.write_str(s),
+        }
+    }
 }
 
 /// One cell of the grid: coordinates and its validated case.
@@ -117,6 +144,22 @@ pub struct Cell {
     pub coords: Vec<(String, Coord)>,
     /// The case of this cell.
     pub case: Case,
+}
+
+impl Cell {
+    /// The cell and its coordinates for messages, e.g.
+    /// `cell 3 (speed = 10, support = lrb)`.
+    pub fn describe(&self) -> String {
+        describe_cell(self.index as usize, &self.coords)
+    }
+}
+
+fn describe_cell(index: usize, coords: &[(String, Coord)]) -> String {
+    if coords.is_empty() {
+        return format!("cell {index}");
+    }
+    let c: Vec<String> = coords.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    format!("cell {index} ({})", c.join(", "))
 }
 
 /// A validated sweep.
@@ -153,36 +196,94 @@ fn fnv(bytes: &[u8]) -> u64 {
     h
 }
 
+/// A TOML value as the user wrote it (TOML text, not Rust debug text).
+fn toml_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => format!("{s:?}"),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Float(f) => format!("{f:?}"),
+        toml::Value::Boolean(b) => b.to_string(),
+        toml::Value::Datetime(d) => d.to_string(),
+        toml::Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(toml_text).collect::<Vec<_>>().join(", ")
+        ),
+        toml::Value::Table(t) => format!(
+            "{{{}}}",
+            t.iter()
+                .map(|(k, v)| format!("{k} = {}", toml_text(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 fn axis_values(name: &str, spec: &AxisSpec, file: &Path) -> Result<Vec<toml::Value>> {
-    match spec {
-        AxisSpec::List(v) if v.is_empty() => Err(Refusal::new(
-            format!("sweep.{name}"),
-            "[]",
-            "an axis needs at least one value",
-        )
-        .in_file(file)),
-        AxisSpec::List(v) => Ok(v.clone()),
-        AxisSpec::Range { start, stop, step } => {
-            if !(*step > 0.0) || !start.is_finite() || !stop.is_finite() || stop < start {
+    let key = format!("sweep.{name}");
+    let values = match spec {
+        AxisSpec::List(v) if v.is_empty() => {
+            return Err(Refusal::new(key, "[]", "an axis needs at least one value").in_file(file));
+        }
+        AxisSpec::List(v) => {
+            if v.len() > MAX_AXIS_VALUES {
                 return Err(Refusal::new(
-                    format!("sweep.{name}"),
-                    format!("{{start = {start}, stop = {stop}, step = {step}}}"),
-                    "need start ≤ stop and step > 0",
+                    key,
+                    format!("[… {} values]", v.len()),
+                    format!("more than {MAX_AXIS_VALUES} values"),
                 )
                 .in_file(file));
             }
-            let n = ((stop - start) / step + 1e-9).floor() as usize + 1;
-            if n > 10_000 {
-                return Err(
-                    Refusal::new(format!("sweep.{name}"), n, "more than 10000 values")
-                        .in_file(file),
-                );
+            v.clone()
+        }
+        AxisSpec::Range { start, stop, step } => {
+            let text = format!("{{start = {start}, stop = {stop}, step = {step}}}");
+            if !(*step > 0.0)
+                || !step.is_finite()
+                || !start.is_finite()
+                || !stop.is_finite()
+                || stop < start
+            {
+                return Err(Refusal::new(
+                    key,
+                    text,
+                    "need finite start ≤ stop and a finite step > 0",
+                )
+                .in_file(file));
             }
-            Ok((0..n)
+            // Counted in floating point: a tiny step must not overflow the
+            // integer count (it once wrapped to an empty axis).
+            let n = ((stop - start) / step + 1e-9).floor() + 1.0;
+            if !(n <= MAX_AXIS_VALUES as f64) {
+                return Err(Refusal::new(
+                    key,
+                    text,
+                    format!("gives {n:.3e} values, more than {MAX_AXIS_VALUES}"),
+                )
+                .in_file(file));
+            }
+            (0..n as usize)
                 .map(|i| toml::Value::Float(start + i as f64 * step))
-                .collect())
+                .collect()
+        }
+    };
+    // A value given twice would make two cells with the same coordinates,
+    // which no table or plot can tell apart.
+    let mut seen = BTreeSet::new();
+    for v in &values {
+        let k = match as_f64(v) {
+            Some(x) => format!("n:{}", x + 0.0),
+            None => format!("v:{}", toml_text(v)),
+        };
+        if !seen.insert(k) {
+            return Err(Refusal::new(
+                key,
+                toml_text(v),
+                "this value is given twice; every value of an axis must differ",
+            )
+            .in_file(file));
         }
     }
+    Ok(values)
 }
 
 fn as_f64(v: &toml::Value) -> Option<f64> {
@@ -204,26 +305,31 @@ fn table_mut<'a>(v: &'a mut toml::Value, key: &str) -> &'a mut toml::Table {
     e.as_table_mut().expect("just made a table")
 }
 
+/// Tables that a zero `wind` or `pga` removes once every axis is applied
+/// (removing them at once would let a later `wind.*` or `seismic.*` axis
+/// recreate a partial table).
+#[derive(Default)]
+struct Removals {
+    wind: bool,
+    seismic: bool,
+}
+
 /// Apply one axis value to the case TOML.
-fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -> Result<Coord> {
+fn apply(
+    case: &mut toml::Value,
+    axis: &str,
+    value: &toml::Value,
+    file: &Path,
+    removals: &mut Removals,
+) -> Result<Coord> {
     let num = |v: &toml::Value| {
         as_f64(v).ok_or_else(|| {
-            Refusal::new(
-                format!("sweep.{axis}"),
-                format!("{v:?}"),
-                "expected a number",
-            )
-            .in_file(file)
+            Refusal::new(format!("sweep.{axis}"), toml_text(v), "expected a number").in_file(file)
         })
     };
     let text = |v: &toml::Value| {
         v.as_str().map(str::to_string).ok_or_else(|| {
-            Refusal::new(
-                format!("sweep.{axis}"),
-                format!("{v:?}"),
-                "expected a string",
-            )
-            .in_file(file)
+            Refusal::new(format!("sweep.{axis}"), toml_text(v), "expected a string").in_file(file)
         })
     };
     match axis {
@@ -241,7 +347,7 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
         "wind" => {
             let w = num(value)?;
             if w == 0.0 {
-                case.as_table_mut().expect("table").remove("wind");
+                removals.wind = true;
             } else {
                 table_mut(case, "wind").insert("mean_speed".into(), toml::Value::Float(w));
             }
@@ -250,7 +356,7 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
         "pga" => {
             let a = num(value)?;
             if a == 0.0 {
-                case.as_table_mut().expect("table").remove("seismic");
+                removals.seismic = true;
             } else {
                 if case.get("seismic").is_none() {
                     return Err(Refusal::new("sweep.pga", a, "the base case needs a [case.seismic] table (record, direction, onset) for a PGA axis").in_file(file));
@@ -270,11 +376,37 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
                 .get_mut("vehicles")
                 .and_then(|v| v.as_array_mut())
                 .ok_or_else(|| {
-                    Refusal::new("sweep.running", &s, "the base case has no vehicles").in_file(file)
+                    Refusal::new(
+                        "case.vehicles",
+                        "(none)",
+                        "a `running` axis needs vehicles in the base case",
+                    )
+                    .in_file(file)
                 })?;
             let line = |v: &toml::Value| v.get("line").and_then(|l| l.as_integer()).unwrap_or(1);
             match s.as_str() {
-                "single" => vs.retain(|v| line(v) == 1),
+                "single" => {
+                    // "single" drops the line-2 vehicles; a vehicle on any
+                    // other line is an error of the base case, not
+                    // something to drop without a word.
+                    for (i, v) in vs.iter().enumerate() {
+                        let l = v.get("line").cloned();
+                        let ok = match &l {
+                            None => true,
+                            Some(toml::Value::Integer(n)) => *n == 1 || *n == 2,
+                            Some(_) => true, // refused by the case validation
+                        };
+                        if !ok {
+                            return Err(Refusal::new(
+                                format!("case.vehicles[{i}].line"),
+                                l.as_ref().map(toml_text).unwrap_or_default(),
+                                "running = \"single\" keeps the line-1 vehicles and drops those on line 2; no line other than 1 or 2 exists",
+                            )
+                            .in_file(file));
+                        }
+                    }
+                    vs.retain(|v| line(v) == 1);
+                }
                 "double" => {
                     if !vs.iter().any(|v| line(v) == 2) {
                         let copies: Vec<toml::Value> = vs
@@ -311,7 +443,7 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
             let bad = || {
                 Refusal::new(
                     format!("sweep.axes.\"{key}\""),
-                    format!("{value:?}"),
+                    toml_text(value),
                     "the key path does not lead to a table in [case]",
                 )
                 .in_file(file)
@@ -349,7 +481,7 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
                     value
                         .as_str()
                         .map(str::to_string)
-                        .unwrap_or_else(|| format!("{value:?}")),
+                        .unwrap_or_else(|| toml_text(value)),
                 )
             }))
         }
@@ -357,9 +489,10 @@ fn apply(case: &mut toml::Value, axis: &str, value: &toml::Value, file: &Path) -
 }
 
 /// Read and validate a grid: every cell's case is built and checked before
-/// anything runs.
+/// anything runs, and the grid's own settings (rule, limits, zones, counts)
+/// are checked too, so that nothing is refused after the samples have run.
 pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
-    let text = std::fs::read_to_string(path).map_err(|source| VbcvError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| VbcvError::Input {
         path: path.to_path_buf(),
         source,
     })?;
@@ -368,21 +501,37 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         message: e.to_string(),
     })?;
     let s = &raw.sweep;
-    if s.samples == 0 {
-        return Err(Refusal::new("sweep.samples", 0, "at least one sample per cell").in_file(path));
+    if s.samples == 0 || s.samples > MAX_SAMPLES_PER_CELL {
+        return Err(Refusal::new(
+            "sweep.samples",
+            s.samples,
+            format!("must be from 1 to {MAX_SAMPLES_PER_CELL} samples per cell"),
+        )
+        .in_file(path));
     }
     if s.batch == 0 {
         return Err(Refusal::new("sweep.batch", 0, "at least 1").in_file(path));
     }
+    if let Err(aggregate::AggregateError::BadValue { detail, .. }) = s.rule.validate() {
+        let fraction = match s.rule {
+            SafetyRule::ExceedanceBelow { fraction } => fraction,
+            _ => f64::NAN,
+        };
+        return Err(Refusal::new("sweep.rule.fraction", fraction, detail).in_file(path));
+    }
     Limits::resolve(1.0, &raw.limits).map_err(|r| r.in_file(path))?;
+    let mut zone_seen = BTreeSet::new();
     for z in &s.zone_indicators {
         if !INDICATORS.contains(&z.as_str()) {
             return Err(Refusal::new(
                 "sweep.zone_indicators",
                 z,
-                format!("expected one of {INDICATORS:?}"),
+                format!("expected one of {}", INDICATORS.join(", ")),
             )
             .in_file(path));
+        }
+        if !zone_seen.insert(z) {
+            return Err(Refusal::new("sweep.zone_indicators", z, "given twice").in_file(path));
         }
     }
     let mut axes: Vec<(String, Vec<toml::Value>)> = Vec::new();
@@ -403,9 +552,34 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
             axis_values(&format!("axes.\"{k}\""), spec, path)?,
         ));
     }
-    let total: usize = axes.iter().map(|a| a.1.len()).product();
-    if total > 1_000_000 {
-        return Err(Refusal::new("sweep", total, "more than a million cells").in_file(path));
+    // Checked products: five axes of 8192 values once wrapped to 0 cells.
+    let total = axes
+        .iter()
+        .try_fold(1usize, |acc, a| acc.checked_mul(a.1.len()))
+        .filter(|&n| n <= MAX_CELLS);
+    let Some(total) = total else {
+        let sizes: Vec<String> = axes
+            .iter()
+            .map(|(k, v)| format!("{k}: {}", v.len()))
+            .collect();
+        return Err(Refusal::new(
+            "sweep",
+            sizes.join(" × "),
+            format!("more than {MAX_CELLS} cells"),
+        )
+        .in_file(path));
+    };
+    let samples_total = (total as u64).checked_mul(s.samples);
+    if !samples_total.is_some_and(|n| n <= MAX_SAMPLES) {
+        return Err(Refusal::new(
+            "sweep.samples",
+            s.samples,
+            format!(
+                "{total} cells × {} samples is more than {MAX_SAMPLES} samples in all",
+                s.samples
+            ),
+        )
+        .in_file(path));
     }
     // Cartesian product, last axis fastest.
     let mut cells = Vec::with_capacity(total);
@@ -418,11 +592,26 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         }
         let mut case_value = raw.case.clone();
         let mut coords = Vec::new();
+        let mut removals = Removals::default();
         for (a, axis) in axes.iter().enumerate() {
             coords.push((
                 axis.0.clone(),
-                apply(&mut case_value, &axis.0, &axis.1[picks[a]], path)?,
+                apply(
+                    &mut case_value,
+                    &axis.0,
+                    &axis.1[picks[a]],
+                    path,
+                    &mut removals,
+                )?,
             ));
+        }
+        if let Some(t) = case_value.as_table_mut() {
+            if removals.wind {
+                t.remove("wind");
+            }
+            if removals.seismic {
+                t.remove("seismic");
+            }
         }
         let mut wrapper = toml::Table::new();
         wrapper.insert("case".into(), case_value);
@@ -431,9 +620,9 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
                 .try_into()
                 .map_err(|e: toml::de::Error| VbcvError::Toml {
                     file: path.to_path_buf(),
-                    message: format!("cell {index} ({coords:?}): {}", e.message()),
+                    message: format!("{}: {}", describe_cell(index, &coords), e.message()),
                 })?;
-        let mut case = validate_case(rf.case, path).map_err(|e| match e {
+        let in_cell = |e: VbcvError| match e {
             VbcvError::Invalid {
                 file,
                 key,
@@ -443,10 +632,21 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
                 file,
                 key,
                 value,
-                reason: format!("{reason} (in cell {index}: {coords:?})"),
+                reason: format!("{reason} (in {})", describe_cell(index, &coords)),
             },
             other => other,
-        })?;
+        };
+        let mut case = validate_case(rf.case, path).map_err(in_cell)?;
+        if case.vehicles.is_empty() {
+            return Err(in_cell(
+                Refusal::new(
+                    "case.vehicles",
+                    "[]",
+                    "a sweep needs at least one vehicle: speed is the axis of every table and plot",
+                )
+                .in_file(path),
+            ));
+        }
         case.limits = raw.limits;
         cells.push(Cell {
             index: index as u64,
@@ -460,7 +660,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
             message: e.to_string(),
         })?,
     ))
-    .map_err(|e| VbcvError::Output(e.to_string()))?;
+    .map_err(|e| VbcvError::Internal(format!("canonical grid: {e}")))?;
     Ok(SweepPlan {
         name: path
             .file_stem()
@@ -476,6 +676,72 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         zone_indicators: s.zone_indicators.clone(),
         grid_hash: fnv(canonical.as_bytes()),
     })
+}
+
+/// The span (m) of a case's bridge.
+fn span_of(case: &Case) -> f64 {
+    match &case.bridge {
+        crate::input::BridgeSpec::Beam(b) => b.span,
+        crate::input::BridgeSpec::ActTruss(a) => a.span,
+        crate::input::BridgeSpec::Explicit(e) => e.span,
+    }
+}
+
+/// The limits each cell is judged by: L/900 and L/1800 follow the cell's
+/// own span (a `bridge.span` axis gives each cell its own), the rest are the
+/// defaults or the grid's `[limits]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellLimits {
+    /// Limits by cell index.
+    pub by_cell: Vec<Limits>,
+}
+
+impl CellLimits {
+    /// The limits of every cell of a plan.
+    pub fn of_plan(plan: &SweepPlan) -> Result<Self> {
+        let by_cell = plan
+            .cells
+            .iter()
+            .map(|c| Limits::resolve(span_of(&c.case), &plan.limits))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|r| r.in_file(&plan.file))?;
+        Ok(Self { by_cell })
+    }
+
+    fn get(&self, cell: u64) -> Option<&Limits> {
+        self.by_cell.get(cell as usize)
+    }
+
+    fn named(l: &Limits) -> Vec<(String, f64)> {
+        INDICATORS
+            .iter()
+            .zip(l.values())
+            .map(|(n, v)| (n.to_string(), v))
+            .collect()
+    }
+
+    /// For the manifest: `limits` (cell 0's, every cell's when they agree)
+    /// and, only when cells differ, `cell_limits`: groups of cells with
+    /// their limits.
+    fn manifest_entries(&self) -> (serde_json::Value, Option<serde_json::Value>) {
+        let first = self.by_cell.first().copied();
+        let limits = serde_json::to_value(first).unwrap_or_default();
+        if self.by_cell.iter().all(|l| Some(*l) == first) {
+            return (limits, None);
+        }
+        let mut groups: Vec<(Limits, Vec<usize>)> = Vec::new();
+        for (c, l) in self.by_cell.iter().enumerate() {
+            match groups.iter_mut().find(|(g, _)| g == l) {
+                Some((_, cells)) => cells.push(c),
+                None => groups.push((*l, vec![c])),
+            }
+        }
+        let list: Vec<serde_json::Value> = groups
+            .iter()
+            .map(|(l, cells)| serde_json::json!({"cells": cells, "limits": l}))
+            .collect();
+        (limits, Some(serde_json::Value::Array(list)))
+    }
 }
 
 /// How to run a sweep.
@@ -622,12 +888,10 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
     let mut t = Table::new();
     for ((name, _), col) in sch.into_iter().zip(cols) {
         t.push(name, col)
-            .map_err(|e| VbcvError::Output(e.to_string()))?;
+            .map_err(|e| VbcvError::Internal(format!("samples table: {e}")))?;
     }
     Ok(t)
 }
-
-type Structure = (Arc<PreparedBridge>, Arc<ModalBasis>, Arc<BridgeModal>);
 
 /// Run one sample of a cell; failures become a row with their status.
 fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row {
@@ -683,9 +947,247 @@ fn part_path(dir: &Path, b: usize) -> PathBuf {
     dir.join(".parts").join(format!("part-{b:06}.parquet"))
 }
 
-/// Run (this shard of) a sweep into `opts.out`.
+/// A structure (bridge model and its modal reduction), shared by every cell
+/// that uses it.
+type Structure = (Arc<PreparedBridge>, Arc<ModalBasis>, Arc<BridgeModal>);
+
+/// A plan with everything set up that a sample needs besides its draws:
+/// one modal reduction per distinct structure, and every cell's run
+/// checked (step against the highest mode, duration, vehicles on the
+/// bridge, ground-motion records and track profiles readable).
+pub struct PreparedSweep {
+    structures: BTreeMap<String, Structure>,
+    /// Warnings (e.g. a coarse step), each once, naming the cells.
+    pub warnings: Vec<String>,
+    /// Time steps of each cell's run (for the estimate).
+    pub cell_steps: Vec<usize>,
+    /// Number of distinct structures (modal reductions).
+    pub structures_count: usize,
+    /// Wall time of the set-up (s).
+    pub setup_time_s: f64,
+}
+
+impl std::fmt::Debug for PreparedSweep {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PreparedSweep")
+            .field("structures", &self.structures_count)
+            .field("warnings", &self.warnings)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A model error of a cell (an eigensolver failure, a mechanism) as an
+/// input error that names the grid file and the cell's structural keys.
+fn model_error(plan: &SweepPlan, cell: &Cell, e: VbcvError) -> VbcvError {
+    match e {
+        VbcvError::Invalid {
+            file,
+            key,
+            value,
+            reason,
+        } => {
+            let file = if file.as_os_str() == "<model>" || file.as_os_str() == "<input>" {
+                plan.file.clone()
+            } else {
+                file
+            };
+            VbcvError::Invalid {
+                file,
+                key,
+                value,
+                reason: format!("{reason} (in {})", cell.describe()),
+            }
+        }
+        e @ (VbcvError::Eigen(_) | VbcvError::Singular { .. } | VbcvError::TooManyModes { .. }) => {
+            let structural: Vec<&(String, Coord)> = cell
+                .coords
+                .iter()
+                .filter(|(k, _)| {
+                    k == "support" || k.starts_with("bridge.") || k.starts_with("solver.")
+                })
+                .collect();
+            let (key, value) = if structural.is_empty() {
+                (
+                    "case.bridge".to_string(),
+                    "(the base case's bridge)".to_string(),
+                )
+            } else {
+                (
+                    structural
+                        .iter()
+                        .map(|(k, _)| format!("sweep.{k}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    structural
+                        .iter()
+                        .map(|(_, v)| v.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                )
+            };
+            VbcvError::Invalid {
+                file: plan.file.clone(),
+                key,
+                value,
+                reason: format!("the bridge of {} cannot be analysed: {e}", cell.describe()),
+            }
+        }
+        other => other,
+    }
+}
+
+/// Set up a plan: every distinct structure's modal reduction, and every
+/// cell's run checked, so that no input is refused after the first sample
+/// (a refusal in any cell is the same as in cell 0). Nothing is written.
+pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
+    use crate::excitation::sample::ExcitationGeometry;
+    let t0 = std::time::Instant::now();
+    let mut structures: BTreeMap<String, Structure> = BTreeMap::new();
+    let mut warnings: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    let mut records: BTreeMap<(String, u64), ()> = BTreeMap::new();
+    let mut profiles: BTreeSet<PathBuf> = BTreeSet::new();
+    let mut cell_steps = Vec::with_capacity(plan.cells.len());
+    for cell in &plan.cells {
+        let case = &cell.case;
+        let key = structure_key(case);
+        if !structures.contains_key(&key) {
+            let bridge = prepare_bridge(&case.bridge).map_err(|e| model_error(plan, cell, e))?;
+            let (basis, modal) = structural_setup(case, &bridge, RunOptions::default())
+                .map_err(|e| model_error(plan, cell, e))?;
+            structures.insert(key.clone(), (Arc::new(bridge), basis, modal));
+        }
+        let (bridge, basis, modal) = &structures[&key];
+        let setup = setup_run_shared(case, bridge, basis.clone(), modal.clone())
+            .map_err(|e| model_error(plan, cell, e))?;
+        for w in &setup.warnings {
+            warnings.entry(w.clone()).or_default().push(cell.index);
+        }
+        cell_steps.push(setup.steps);
+        ExcitationGeometry::from_case(case).map_err(|e| model_error(plan, cell, e))?;
+        // Files read by every sample: read each once now.
+        if let Some(s) = &case.seismic
+            && s.record != "synthetic"
+            && records
+                .insert((s.record.clone(), s.pga_g.to_bits()), ())
+                .is_none()
+        {
+            let p = Path::new(&s.record);
+            let is_at2 = p
+                .extension()
+                .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));
+            let read = if is_at2 {
+                crate::excitation::seismic::read_at2(p)
+            } else {
+                crate::excitation::seismic::read_two_column(p)
+            };
+            read.and_then(|m| m.scaled_to_pga(s.pga_g))
+                .map_err(|e| VbcvError::Invalid {
+                    file: plan.file.clone(),
+                    key: "case.seismic.record".into(),
+                    value: s.record.clone(),
+                    reason: format!("{e} (with pga_g = {}, in {})", s.pga_g, cell.describe()),
+                })?;
+        }
+        if let Some(t) = &case.track
+            && let Some(p) = &t.profile_csv
+            && profiles.insert(p.clone())
+        {
+            crate::excitation::track::read_profile_csv(p).map_err(|e| VbcvError::Invalid {
+                file: plan.file.clone(),
+                key: "case.track.profile_csv".into(),
+                value: p.display().to_string(),
+                reason: format!("{e} (in {})", cell.describe()),
+            })?;
+        }
+    }
+    let warnings = warnings
+        .into_iter()
+        .map(|(w, cells)| {
+            if cells.len() == plan.cells.len() {
+                format!("{w} (every cell)")
+            } else {
+                let shown: Vec<String> = cells.iter().take(8).map(|c| c.to_string()).collect();
+                format!(
+                    "{w} (cell{} {}{})",
+                    if cells.len() == 1 { "" } else { "s" },
+                    shown.join(", "),
+                    if cells.len() > 8 { ", …" } else { "" }
+                )
+            }
+        })
+        .collect();
+    Ok(PreparedSweep {
+        structures_count: structures.len(),
+        structures,
+        warnings,
+        cell_steps,
+        setup_time_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Time (s) one sample of the plan's first cell takes, excitation
+/// generation included: the unit of the run-time estimate. Errors are
+/// input errors (nothing is written).
+pub fn probe_sample(plan: &SweepPlan, prepared: &PreparedSweep) -> Result<f64> {
+    let Some(cell) = plan.cells.first() else {
+        return Ok(0.0);
+    };
+    let (bridge, basis, modal) = &prepared.structures[&structure_key(&cell.case)];
+    let t0 = std::time::Instant::now();
+    let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
+    let key = SampleKey {
+        base_seed: plan.seed,
+        cell: cell.index,
+        sample: 0,
+    };
+    let inputs = RunInputs::draw(&cell.case, bridge, &setup, key)?;
+    execute(&cell.case, bridge, &setup, &inputs, false)?;
+    Ok(t0.elapsed().as_secs_f64())
+}
+
+/// Number of items (samples) of shard `(si, sn)` among `total`.
+fn shard_len(total: u64, (si, sn): (usize, usize)) -> u64 {
+    let (si, sn) = (si as u64, sn as u64);
+    if total > si {
+        (total - si - 1) / sn + 1
+    } else {
+        0
+    }
+}
+
+/// The run-time estimate (s) of shard `shard` on `threads` threads: the
+/// probe's time scaled by each cell's step count (a slower speed is a
+/// longer run), over the shard's samples.
+pub fn estimate_seconds(
+    plan: &SweepPlan,
+    prepared: &PreparedSweep,
+    probe_s: f64,
+    threads: usize,
+    shard: (usize, usize),
+) -> f64 {
+    let total = plan.cells.len() as u64 * plan.samples;
+    if total == 0 || prepared.cell_steps.is_empty() {
+        return 0.0;
+    }
+    let s0 = prepared.cell_steps[0].max(1) as f64;
+    let mean_steps = prepared.cell_steps.iter().map(|&s| s as f64).sum::<f64>()
+        / prepared.cell_steps.len() as f64;
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let par = threads.clamp(1, cores) as f64;
+    probe_s * (mean_steps / s0) * shard_len(total, shard) as f64 / par
+}
+
+/// Run (this shard of) a sweep into `opts.out`: [`prepare_sweep`], then
+/// [`run_prepared`].
 pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> {
-    let start = std::time::Instant::now();
+    check_options(plan, opts)?;
+    let prepared = prepare_sweep(plan)?;
+    run_prepared(plan, &prepared, opts)
+}
+
+fn check_options(plan: &SweepPlan, opts: &SweepOptions) -> Result<()> {
     let (si, sn) = opts.shard;
     if sn == 0 || si >= sn {
         return Err(VbcvError::Invalid {
@@ -695,54 +1197,358 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
             reason: "expected i/n with 0 ≤ i < n".into(),
         });
     }
-    crate::io::run_output::ensure_writable(&opts.out)?;
-    let parts_dir = opts.out.join(".parts");
-    if !opts.resume && parts_dir.exists() {
-        std::fs::remove_dir_all(&parts_dir)
-            .map_err(|e| VbcvError::Output(format!("cannot clear {}: {e}", parts_dir.display())))?;
+    if opts.threads == Some(0) {
+        return Err(VbcvError::Invalid {
+            file: plan.file.clone(),
+            key: "--threads".into(),
+            value: "0".into(),
+            reason: "at least one thread (leave it out for all cores)".into(),
+        });
     }
-    std::fs::create_dir_all(&parts_dir)
-        .map_err(|e| VbcvError::Output(format!("cannot create {}: {e}", parts_dir.display())))?;
-    // The grid must match the one that wrote the parts.
-    let stamp = parts_dir.join("grid_hash");
-    let hash_text = format!("{:016x} {}/{}", plan.grid_hash, si, sn);
-    if opts.resume
-        && let Ok(old) = std::fs::read_to_string(&stamp)
-        && old.trim() != hash_text
-    {
-        return Err(VbcvError::Output(format!(
-            "cannot resume in {}: it holds parts of another grid or shard ({old}); run without --resume",
-            opts.out.display()
-        )));
+    Ok(())
+}
+
+/// The manifest as written by vbcv, read typed: a missing or corrupt
+/// field is refused rather than replaced by a default.
+#[derive(Clone, Debug, Deserialize)]
+struct ManifestIn {
+    grid: String,
+    grid_hash: String,
+    engine: String,
+    cells: u64,
+    samples_per_cell: u64,
+    shard: String,
+    rule: SafetyRule,
+    limits: serde_json::Value,
+    #[serde(default)]
+    cell_limits: Option<Vec<CellLimitGroup>>,
+    zone_indicators: Vec<String>,
+    #[serde(default)]
+    batch: Option<usize>,
+    #[serde(default)]
+    threads: Option<usize>,
+    #[serde(default)]
+    samples_run: Option<u64>,
+    #[serde(default)]
+    samples_resumed: Option<u64>,
+    #[serde(default)]
+    wall_time_s: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+struct CellLimitGroup {
+    cells: Vec<u64>,
+    limits: serde_json::Value,
+}
+
+/// Read a folder's manifest: missing → [`VbcvError::Input`], not JSON or
+/// not a vbcv manifest → [`VbcvError::BadFile`] naming the field.
+fn read_manifest(dir: &Path) -> Result<(serde_json::Value, ManifestIn)> {
+    let mp = dir.join(MANIFEST_NAME);
+    let text = std::fs::read_to_string(&mp).map_err(|source| VbcvError::Input {
+        path: mp.clone(),
+        source,
+    })?;
+    let raw: serde_json::Value = serde_json::from_str(&text).map_err(|e| VbcvError::BadFile {
+        path: mp.clone(),
+        detail: format!("not JSON: {e}"),
+    })?;
+    let m: ManifestIn = serde_json::from_value(raw.clone()).map_err(|e| VbcvError::BadFile {
+        path: mp.clone(),
+        detail: format!("not a vbcv sweep manifest: {e}"),
+    })?;
+    for z in &m.zone_indicators {
+        if !INDICATORS.contains(&z.as_str()) {
+            return Err(VbcvError::Invalid {
+                file: mp.clone(),
+                key: "zone_indicators".into(),
+                value: z.clone(),
+                reason: format!("expected one of {}", INDICATORS.join(", ")),
+            });
+        }
     }
-    write_atomic(&stamp, hash_text.as_bytes()).map_err(|e| VbcvError::Output(e.to_string()))?;
-    // This shard's items in global order, in batches.
-    let items: Vec<(usize, u64)> = (0..plan.cells.len())
-        .flat_map(|c| (0..plan.samples).map(move |s| (c, s)))
-        .enumerate()
-        .filter(|(i, _)| i % sn == si)
-        .map(|(_, it)| it)
-        .collect();
-    let batches: Vec<&[(usize, u64)]> = items.chunks(plan.batch).collect();
-    // Structural models: one modal reduction per distinct structure.
-    let mut structures: BTreeMap<String, Structure> = BTreeMap::new();
-    for &(c, _) in &items {
-        let case = &plan.cells[c].case;
-        let key = structure_key(case);
-        if structures.contains_key(&key) {
+    if let Err(aggregate::AggregateError::BadValue { detail, .. }) = m.rule.validate() {
+        return Err(VbcvError::Invalid {
+            file: mp.clone(),
+            key: "rule".into(),
+            value: raw["rule"].to_string(),
+            reason: detail,
+        });
+    }
+    Ok((raw, m))
+}
+
+fn limits_from_json(l: &serde_json::Value, path: &Path, at: &str) -> Result<Limits> {
+    let get = |k: &str| {
+        l[k].as_f64()
+            .filter(|x| *x > 0.0 && x.is_finite())
+            .ok_or_else(|| VbcvError::Invalid {
+                file: path.to_path_buf(),
+                key: format!("{at}.{k}"),
+                value: l
+                    .get(k)
+                    .map(|v| v.to_string())
+                    .unwrap_or("(missing)".into()),
+                reason: "a limit must be a positive, finite number".into(),
+            })
+    };
+    Ok(Limits {
+        bridge_vert_deflection_m: get("bridge_vert_deflection_m")?,
+        bridge_lat_deflection_m: get("bridge_lat_deflection_m")?,
+        bridge_vert_acc_mps2: get("bridge_vert_acc_mps2")?,
+        bridge_lat_acc_mps2: get("bridge_lat_acc_mps2")?,
+        vehicle_vert_acc_mps2: get("vehicle_vert_acc_mps2")?,
+        vehicle_lat_acc_mps2: get("vehicle_lat_acc_mps2")?,
+        wheel_rail_vert_rel_disp_m: get("wheel_rail_vert_rel_disp_m")?,
+        wheel_rail_lat_rel_disp_m: get("wheel_rail_lat_rel_disp_m")?,
+        derailment_coefficient: get("derailment_coefficient")?,
+        wheel_load_reduction: get("wheel_load_reduction")?,
+    })
+}
+
+/// The cell limits a manifest records (`limits`, and `cell_limits` where
+/// cells differ).
+fn limits_from_manifest(m: &ManifestIn, dir: &Path) -> Result<CellLimits> {
+    let mp = dir.join(MANIFEST_NAME);
+    let base = limits_from_json(&m.limits, &mp, "limits")?;
+    let mut by_cell = vec![base; m.cells as usize];
+    for (g, group) in m.cell_limits.iter().flatten().enumerate() {
+        let l = limits_from_json(&group.limits, &mp, &format!("cell_limits[{g}].limits"))?;
+        for &c in &group.cells {
+            let slot = by_cell
+                .get_mut(c as usize)
+                .ok_or_else(|| VbcvError::Invalid {
+                    file: mp.clone(),
+                    key: format!("cell_limits[{g}].cells"),
+                    value: c.to_string(),
+                    reason: format!("the grid has {} cells", m.cells),
+                })?;
+            *slot = l;
+        }
+    }
+    Ok(CellLimits { by_cell })
+}
+
+/// From the samples table, into `out`: cells.parquet, speed_limits.md/.csv
+/// and the safety-zone SVGs (one per slice; a slice that cannot be drawn is
+/// a note, never an error). Returns the file names written. An aggregation
+/// failure is blamed on `samples_file` when the table was read from one
+/// (`report`, `merge`: exit 2), else it is an internal error (the planner
+/// has checked everything it depends on).
+pub fn write_report(
+    limits: &CellLimits,
+    rule: SafetyRule,
+    zone_indicators: &[String],
+    samples: &Table,
+    out: &Path,
+    name: &str,
+    samples_file: Option<&Path>,
+) -> Result<Vec<String>> {
+    let ag = |e: aggregate::AggregateError| match samples_file {
+        Some(p) => VbcvError::BadFile {
+            path: p.to_path_buf(),
+            detail: format!("cannot aggregate: {e}"),
+        },
+        None => VbcvError::Internal(format!("aggregate: {e}")),
+    };
+    let missing = std::cell::Cell::new(None);
+    let limits_of = |c: u64| match limits.get(c) {
+        Some(l) => CellLimits::named(l),
+        None => {
+            missing.set(Some(c));
+            Vec::new()
+        }
+    };
+    let cells =
+        aggregate::aggregate_cells_per_cell(samples, &limits_of, rule).map_err(
+            |e| match missing.get() {
+                Some(c) => ag(aggregate::AggregateError::BadValue {
+                    column: "cell".into(),
+                    detail: format!(
+                        "cell {c} is beyond the grid's {} cells",
+                        limits.by_cell.len()
+                    ),
+                }),
+                None => ag(e),
+            },
+        )?;
+    let mut files = Vec::new();
+    let w = |name: &str, r: std::result::Result<(), crate::io::table::TableError>| {
+        r.map_err(|e| VbcvError::from_write(&out.join(name), e))
+    };
+    w(
+        "cells.parquet",
+        write_parquet(&out.join("cells.parquet"), &cells, &[]),
+    )?;
+    files.push("cells.parquet".to_string());
+    let limits_table = aggregate::speed_limit_table(&cells).map_err(ag)?;
+    w(
+        "speed_limits.csv",
+        write_csv(&out.join("speed_limits.csv"), &limits_table),
+    )?;
+    files.push("speed_limits.csv".to_string());
+    w(
+        "speed_limits.md",
+        write_atomic(
+            &out.join("speed_limits.md"),
+            aggregate::speed_limits_markdown(
+                &limits_table,
+                rule,
+                &format!("Speed limits — {name}"),
+            )
+            .as_bytes(),
+        ),
+    )?;
+    files.push("speed_limits.md".to_string());
+    let varies = |col: &str| match cells.f64_column(col) {
+        Some(v) => v.iter().any(|x| *x != v[0]),
+        None => false,
+    };
+    let speeds_vary = varies("speed_mps");
+    let cell_ids: Vec<u64> = match cells.column("cell") {
+        Some(ColumnData::U64(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    for y in ["wind_mps", "pga_g"] {
+        if !speeds_vary || !varies(y) {
             continue;
         }
-        let bridge = prepare_bridge(&case.bridge)?;
-        let (basis, modal) = structural_setup(case, &bridge, RunOptions::default())?;
-        structures.insert(key, (Arc::new(bridge), basis, modal));
+        for ind in zone_indicators {
+            let i = INDICATORS.iter().position(|n| n == ind).unwrap_or(0);
+            // Cells judged by different limits (their own spans) are drawn
+            // in separate plots, each with its own limit contour.
+            let mut by_limit: Vec<(f64, Vec<usize>)> = Vec::new();
+            for (r, c) in cell_ids.iter().enumerate() {
+                let lim = limits.get(*c).map(|l| l.values()[i]).unwrap_or(f64::NAN);
+                match by_limit
+                    .iter_mut()
+                    .find(|(l, _)| l.to_bits() == lim.to_bits())
+                {
+                    Some((_, rows)) => rows.push(r),
+                    None => by_limit.push((lim, vec![r])),
+                }
+            }
+            let stat = format!("{ind}_p95");
+            let title = format!(
+                "{} (p95) over speed × {}",
+                ind,
+                if y == "wind_mps" { "mean wind" } else { "PGA" }
+            );
+            for (lim, rows) in by_limit {
+                let part;
+                let table = if rows.len() == cells.rows() {
+                    &cells
+                } else {
+                    part = cells.select_rows(&rows);
+                    &part
+                };
+                for (stem, svg) in
+                    aggregate::safety_zone_plots(table, &stat, y, lim, &title).map_err(ag)?
+                {
+                    let f = format!("{stem}.svg");
+                    w(&f, write_atomic(&out.join(&f), svg.as_bytes()))?;
+                    files.push(f);
+                }
+            }
+        }
     }
+    Ok(files)
+}
+
+/// Write `manifest` (with its `files` list) into the staging folder and
+/// swap the set in.
+fn commit_set(
+    staging: crate::io::folder::Staging<'_>,
+    mut manifest: serde_json::Value,
+    mut set: Vec<String>,
+) -> Result<Vec<PathBuf>> {
+    set.push(MANIFEST_NAME.to_string());
+    manifest["files"] = serde_json::json!(set);
+    let mp = staging.path().join(MANIFEST_NAME);
+    let text = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| VbcvError::Internal(format!("manifest: {e}")))?;
+    write_atomic(&mp, text.as_bytes()).map_err(|e| VbcvError::from_write(&mp, e))?;
+    staging.commit(&set)
+}
+
+/// Run a prepared plan (this shard of it) into `opts.out`.
+///
+/// The folder is locked for the whole run (a second writer is refused; a
+/// lock left by a killed run is broken). Finished batches are checkpoints
+/// in `DIR/.parts/`; the new result set is written into `DIR/.staging/`
+/// and swapped in with the manifest last, so the old set stays complete
+/// until the new one is (see [`crate::io::folder`]).
+pub fn run_prepared(
+    plan: &SweepPlan,
+    prepared: &PreparedSweep,
+    opts: &SweepOptions,
+) -> Result<SweepOutcome> {
+    let start = std::time::Instant::now();
+    check_options(plan, opts)?;
+    let (si, sn) = opts.shard;
+    let limits = CellLimits::of_plan(plan)?;
+    let lock = FolderLock::acquire(
+        &opts.out,
+        &format!("vbcv sweep {} --shard {si}/{sn}", plan.file.display()),
+    )?;
+    let parts_dir = opts.out.join(".parts");
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| VbcvError::Io { path: p, source }
+    };
+    // The grid must match the one that wrote the parts, or, without parts,
+    // the finished results in the folder.
+    let stamp = parts_dir.join("grid_hash");
+    let hash_text = format!("{:016x} {}/{}", plan.grid_hash, si, sn);
+    if opts.resume {
+        let refuse = |what: String| VbcvError::Invalid {
+            file: plan.file.clone(),
+            key: "--resume".into(),
+            value: opts.out.display().to_string(),
+            reason: format!("cannot resume: {what}; run without --resume to replace it"),
+        };
+        if let Ok(old) = std::fs::read_to_string(&stamp) {
+            if old.trim() != hash_text {
+                return Err(refuse(format!(
+                    "the folder holds parts of another grid or shard ({})",
+                    old.trim()
+                )));
+            }
+        } else if let Ok(text) = std::fs::read_to_string(opts.out.join(MANIFEST_NAME)) {
+            let m: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+            let theirs = format!(
+                "{} {}",
+                m["grid_hash"].as_str().unwrap_or("?"),
+                m["shard"].as_str().unwrap_or("?")
+            );
+            if theirs != hash_text {
+                return Err(refuse(format!(
+                    "the folder holds the finished results of another grid or shard (grid {}, hash {theirs})",
+                    m["grid"].as_str().unwrap_or("?")
+                )));
+            }
+        }
+    }
+    if !opts.resume && parts_dir.exists() {
+        std::fs::remove_dir_all(&parts_dir).map_err(io(&parts_dir))?;
+    }
+    std::fs::create_dir_all(&parts_dir).map_err(io(&parts_dir))?;
+    write_atomic(&stamp, hash_text.as_bytes()).map_err(|e| VbcvError::from_write(&stamp, e))?;
+    // This shard's items in global order, in batches: the k-th item of the
+    // shard is the global item si + k·sn (cell-major), computed on demand.
+    let n_items = shard_len(plan.cells.len() as u64 * plan.samples, (si, sn));
+    let n_batches = n_items.div_ceil(plan.batch as u64) as usize;
+    let item = |k: u64| {
+        let g = si as u64 + k * sn as u64;
+        ((g / plan.samples) as usize, g % plan.samples)
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
-        .map_err(|e| VbcvError::Output(format!("thread pool: {e}")))?;
+        .map_err(|e| VbcvError::Internal(format!("thread pool: {e}")))?;
     let use_bar = opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = if use_bar {
-        indicatif::ProgressBar::new(items.len() as u64)
+        indicatif::ProgressBar::new(n_items)
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -759,26 +1565,29 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
     let resumed_n = AtomicUsize::new(0);
     let ran_n = AtomicUsize::new(0);
     pool.install(|| {
-        batches
-            .par_iter()
-            .enumerate()
-            .try_for_each(|(b, batch)| -> Result<()> {
+        (0..n_batches)
+            .into_par_iter()
+            .try_for_each(|b| -> Result<()> {
+                let lo = b as u64 * plan.batch as u64;
+                let hi = (lo + plan.batch as u64).min(n_items);
+                let len = (hi - lo) as usize;
                 let path = part_path(&opts.out, b);
                 if opts.resume
                     && path.is_file()
                     && read_parquet(&path)
-                        .map(|(t, _)| t.rows() == batch.len())
+                        .map(|(t, _)| t.rows() == len)
                         .unwrap_or(false)
                 {
-                    resumed_n.fetch_add(batch.len(), Ordering::Relaxed);
-                    bar.inc(batch.len() as u64);
+                    resumed_n.fetch_add(len, Ordering::Relaxed);
+                    bar.inc(len as u64);
                     return Ok(());
                 }
-                let rows: Vec<Row> = batch
-                    .par_iter()
-                    .map(|&(c, s)| {
+                let rows: Vec<Row> = (lo..hi)
+                    .into_par_iter()
+                    .map(|k| {
+                        let (c, s) = item(k);
                         let cell = &plan.cells[c];
-                        let st = &structures[&structure_key(&cell.case)];
+                        let st = &prepared.structures[&structure_key(&cell.case)];
                         let r = run_sample(cell, st, plan.seed, s);
                         bar.inc(1);
                         r
@@ -786,48 +1595,47 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
                     .collect();
                 ran_n.fetch_add(rows.len(), Ordering::Relaxed);
                 let table = rows_to_table(plan, &rows)?;
-                write_parquet(&path, &table, &[]).map_err(|e| VbcvError::Output(e.to_string()))
+                write_parquet(&path, &table, &[]).map_err(|e| VbcvError::from_write(&path, e))
             })
     })?;
     let resumed = resumed_n.into_inner();
     let ran = ran_n.into_inner();
     bar.finish_and_clear();
-    // Join the parts, streaming, into samples.parquet.
-    let samples_path = opts.out.join("samples.parquet");
-    let meta = vec![
-        (
-            "engine".to_string(),
-            concat!("vbcv ", env!("CARGO_PKG_VERSION")).to_string(),
-        ),
-        ("grid".to_string(), plan.name.clone()),
-    ];
-    let mut w = ParquetStreamWriter::create(&samples_path, &schema(plan), &meta)
-        .map_err(|e| VbcvError::Output(e.to_string()))?;
+    // The new set, staged: the parts joined (streaming) into samples.parquet,
+    // the report, the manifest last.
+    let staging = lock.stage()?;
+    let samples_path = staging.path().join("samples.parquet");
+    let werr = |e| VbcvError::from_write(&samples_path, e);
+    let mut w = ParquetStreamWriter::create(&samples_path, &schema(plan), &samples_metadata(plan))
+        .map_err(werr)?;
     let mut failed = 0;
-    for b in 0..batches.len() {
-        let (t, _) =
-            read_parquet(&part_path(&opts.out, b)).map_err(|e| VbcvError::Output(e.to_string()))?;
+    for b in 0..n_batches {
+        let pp = part_path(&opts.out, b);
+        // A part is this run's own output: failing to read it back is an
+        // output failure.
+        let (t, _) = read_parquet(&pp).map_err(|e| VbcvError::from_write(&pp, e))?;
         if let Some(ColumnData::Str(st)) = t.column("status") {
             failed += st.iter().filter(|s| s.as_str() != "ok").count();
         }
-        w.write_batch(&t)
-            .map_err(|e| VbcvError::Output(e.to_string()))?;
+        w.write_batch(&t).map_err(werr)?;
     }
-    w.finish().map_err(|e| VbcvError::Output(e.to_string()))?;
-    let mut files = vec![samples_path.clone()];
+    w.finish().map_err(werr)?;
+    let mut set = vec!["samples.parquet".to_string()];
     let wall = start.elapsed().as_secs_f64();
-    let (samples, _) = read_parquet(&samples_path).map_err(|e| VbcvError::Output(e.to_string()))?;
+    let (samples, _) = read_parquet(&samples_path).map_err(werr)?;
     if sn == 1 {
-        files.extend(write_report(
-            plan_limits(plan)?,
+        set.extend(write_report(
+            &limits,
             plan.rule,
             &plan.zone_indicators,
             &samples,
-            &opts.out,
+            staging.path(),
             &plan.name,
+            None,
         )?);
     }
-    let manifest = serde_json::json!({
+    let (limits_json, cell_limits) = limits.manifest_entries();
+    let mut manifest = serde_json::json!({
         "grid": plan.name,
         "grid_file": plan.file,
         "grid_hash": format!("{:016x}", plan.grid_hash),
@@ -835,10 +1643,11 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
         "seed": plan.seed,
         "cells": plan.cells.len(),
         "samples_per_cell": plan.samples,
+        "batch": plan.batch,
         "shard": format!("{si}/{sn}"),
-        "threads": opts.threads.unwrap_or_else(rayon::current_num_threads),
+        "threads": opts.threads.unwrap_or_else(|| pool.current_num_threads()),
         "rule": plan.rule,
-        "limits": plan_limits(plan)?,
+        "limits": limits_json,
         "zone_indicators": plan.zone_indicators,
         "samples_in_file": samples.rows(),
         "samples_run": ran,
@@ -848,16 +1657,12 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
         "samples_per_second": if wall > 0.0 { ran as f64 / wall } else { 0.0 },
         "results_hash": format!("{:016x}", samples.content_hash()),
     });
-    let mp = opts.out.join("manifest.json");
-    write_atomic(
-        &mp,
-        serde_json::to_string_pretty(&manifest)
-            .unwrap_or_default()
-            .as_bytes(),
-    )
-    .map_err(|e| VbcvError::Output(e.to_string()))?;
-    files.push(mp);
+    if let Some(cl) = cell_limits {
+        manifest["cell_limits"] = cl;
+    }
+    let files = commit_set(staging, manifest, set)?;
     let _ = std::fs::remove_dir_all(&parts_dir);
+    drop(lock);
     Ok(SweepOutcome {
         samples_run: ran,
         samples_resumed: resumed,
@@ -867,227 +1672,184 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
     })
 }
 
-/// The limits of a plan (the span of its first cell's bridge).
-fn plan_limits(plan: &SweepPlan) -> Result<Limits> {
-    let span = plan
-        .cells
-        .first()
-        .map(|c| match &c.case.bridge {
-            crate::input::BridgeSpec::Beam(b) => b.span,
-            crate::input::BridgeSpec::ActTruss(a) => a.span,
-            crate::input::BridgeSpec::Explicit(e) => e.span,
-        })
-        .unwrap_or(1.0);
-    Limits::resolve(span, &plan.limits).map_err(|r| r.in_file(&plan.file))
-}
-
-/// From the samples table: cells.parquet, speed_limits.md/.csv and the
-/// safety-zone SVGs.
-pub fn write_report(
-    limits: Limits,
-    rule: SafetyRule,
-    zone_indicators: &[String],
-    samples: &Table,
-    out: &Path,
-    name: &str,
-) -> Result<Vec<PathBuf>> {
-    let ag = |e: aggregate::AggregateError| VbcvError::Output(format!("aggregate: {e}"));
-    let lims: Vec<(String, f64)> = INDICATORS
-        .iter()
-        .zip(limits.values())
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
-    let cells = aggregate::aggregate_cells(samples, &lims, rule).map_err(ag)?;
-    let mut files = Vec::new();
-    let p = out.join("cells.parquet");
-    write_parquet(&p, &cells, &[]).map_err(|e| VbcvError::Output(e.to_string()))?;
-    files.push(p);
-    let limits_table = aggregate::speed_limit_table(&cells).map_err(ag)?;
-    let p = out.join("speed_limits.csv");
-    write_csv(&p, &limits_table).map_err(|e| VbcvError::Output(e.to_string()))?;
-    files.push(p);
-    let p = out.join("speed_limits.md");
-    write_atomic(
-        &p,
-        aggregate::speed_limits_markdown(&limits_table, rule, &format!("Speed limits — {name}"))
-            .as_bytes(),
-    )
-    .map_err(|e| VbcvError::Output(e.to_string()))?;
-    files.push(p);
-    let varies = |col: &str| match cells.f64_column(col) {
-        Some(v) => v.iter().any(|x| *x != v[0]),
-        None => false,
-    };
-    let speeds_vary = varies("speed_mps");
-    for y in ["wind_mps", "pga_g"] {
-        if !speeds_vary || !varies(y) {
-            continue;
-        }
-        for ind in zone_indicators {
-            let lim = lims
-                .iter()
-                .find(|(n, _)| n == ind)
-                .map(|l| l.1)
-                .unwrap_or(1.0);
-            let stat = format!("{ind}_p95");
-            let title = format!(
-                "{} (p95) over speed × {}",
-                ind,
-                if y == "wind_mps" { "mean wind" } else { "PGA" }
-            );
-            for (stem, svg) in
-                aggregate::safety_zone_plots(&cells, &stat, y, lim, &title).map_err(ag)?
-            {
-                let p = out.join(format!("{stem}.svg"));
-                write_atomic(&p, svg.as_bytes()).map_err(|e| VbcvError::Output(e.to_string()))?;
-                files.push(p);
-            }
-        }
-    }
-    Ok(files)
+/// The Parquet key-value metadata of `samples.parquet`.
+fn samples_metadata(plan: &SweepPlan) -> Vec<(String, String)> {
+    vec![
+        (
+            "engine".to_string(),
+            concat!("vbcv ", env!("CARGO_PKG_VERSION")).to_string(),
+        ),
+        ("grid".to_string(), plan.name.clone()),
+    ]
 }
 
 /// `vbcv report DIR`: regenerate the tables and plots from `samples.parquet`
-/// and `manifest.json`.
+/// and `manifest.json`, as a new set (plots of the old set that the new one
+/// lacks are removed). The folder is locked while it is rewritten.
 pub fn report(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mp = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&mp).map_err(|source| VbcvError::Io {
-        path: mp.clone(),
-        source,
-    })?;
-    let m: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| VbcvError::Output(format!("{}: {e}", mp.display())))?;
-    let limits = limits_from_manifest(&m, &mp)?;
-    let rule: SafetyRule = serde_json::from_value(m["rule"].clone()).unwrap_or_default();
-    let zones: Vec<String> =
-        serde_json::from_value(m["zone_indicators"].clone()).unwrap_or_else(|_| zones());
-    let (samples, _) =
-        read_parquet(&dir.join("samples.parquet")).map_err(|e| VbcvError::Output(e.to_string()))?;
-    write_report(
-        limits,
-        rule,
-        &zones,
+    let (raw, m) = read_manifest(dir)?;
+    let limits = limits_from_manifest(&m, dir)?;
+    let sp = dir.join("samples.parquet");
+    let (samples, _) = read_parquet(&sp).map_err(|e| VbcvError::from_read(&sp, e))?;
+    let lock = FolderLock::acquire(dir, &format!("vbcv report {}", dir.display()))?;
+    let staging = lock.stage()?;
+    let mut set = vec!["samples.parquet".to_string()];
+    set.extend(write_report(
+        &limits,
+        m.rule,
+        &m.zone_indicators,
         &samples,
-        dir,
-        m["grid"].as_str().unwrap_or("sweep"),
-    )
-}
-
-fn limits_from_manifest(m: &serde_json::Value, path: &Path) -> Result<Limits> {
-    let l = &m["limits"];
-    let get = |k: &str| {
-        l[k].as_f64()
-            .ok_or_else(|| VbcvError::Output(format!("{}: limits.{k} missing", path.display())))
-    };
-    Ok(Limits {
-        bridge_vert_deflection_m: get("bridge_vert_deflection_m")?,
-        bridge_lat_deflection_m: get("bridge_lat_deflection_m")?,
-        bridge_vert_acc_mps2: get("bridge_vert_acc_mps2")?,
-        bridge_lat_acc_mps2: get("bridge_lat_acc_mps2")?,
-        vehicle_vert_acc_mps2: get("vehicle_vert_acc_mps2")?,
-        vehicle_lat_acc_mps2: get("vehicle_lat_acc_mps2")?,
-        wheel_rail_vert_rel_disp_m: get("wheel_rail_vert_rel_disp_m")?,
-        wheel_rail_lat_rel_disp_m: get("wheel_rail_lat_rel_disp_m")?,
-        derailment_coefficient: get("derailment_coefficient")?,
-        wheel_load_reduction: get("wheel_load_reduction")?,
-    })
+        staging.path(),
+        &m.grid,
+        Some(&sp),
+    )?);
+    commit_set(staging, raw, set)
 }
 
 /// `vbcv merge DIR... --out OUT`: join shards into the files an unsharded
-/// run writes. Rows are ordered by (cell, sample); duplicates and gaps are
-/// errors.
+/// run writes. Rows are ordered by (cell, sample) and written in the
+/// grid's batches with the same Parquet metadata, so `samples.parquet` is
+/// byte-identical to an unsharded run's; duplicates, gaps and shards of
+/// another grid are refused. The manifest sums the shards' counts and
+/// times and lists each shard.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     if dirs.is_empty() {
-        return Err(VbcvError::Output(
-            "merge needs at least one shard folder".into(),
-        ));
+        return Err(VbcvError::Invalid {
+            file: PathBuf::from("vbcv merge"),
+            key: "DIR".into(),
+            value: "(none)".into(),
+            reason: "merge needs at least one shard folder".into(),
+        });
     }
     let mut all = Table::new();
-    let mut manifest: Option<serde_json::Value> = None;
+    let mut first: Option<(serde_json::Value, ManifestIn)> = None;
+    let mut shards = Vec::new();
+    let (mut run, mut resumed, mut wall, mut threads) = (0u64, 0u64, 0.0f64, 0usize);
     for d in dirs {
-        let (t, _) = read_parquet(&d.join("samples.parquet"))
-            .map_err(|e| VbcvError::Output(e.to_string()))?;
+        let (raw, m) = read_manifest(d)?;
+        let sp = d.join("samples.parquet");
+        let (t, _) = read_parquet(&sp).map_err(|e| VbcvError::from_read(&sp, e))?;
         if all.columns.is_empty() {
             all = t;
         } else {
-            all.append(&t)
-                .map_err(|e| VbcvError::Output(format!("{}: {e}", d.display())))?;
+            all.append(&t).map_err(|e| VbcvError::BadFile {
+                path: sp.clone(),
+                detail: format!("does not fit the other shards: {e}"),
+            })?;
         }
-        let mp = d.join("manifest.json");
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&mp).map_err(|source| {
-                VbcvError::Io {
-                    path: mp.clone(),
-                    source,
-                }
-            })?)
-            .map_err(|e| VbcvError::Output(format!("{}: {e}", mp.display())))?;
-        if let Some(first) = &manifest
-            && first["grid_hash"] != m["grid_hash"]
+        if let Some((_, f)) = &first
+            && f.grid_hash != m.grid_hash
         {
-            return Err(VbcvError::Output(format!(
-                "{} is a shard of another grid ({} vs {})",
-                d.display(),
-                m["grid_hash"],
-                first["grid_hash"]
-            )));
+            return Err(VbcvError::Invalid {
+                file: d.join(MANIFEST_NAME),
+                key: "grid_hash".into(),
+                value: m.grid_hash.clone(),
+                reason: format!(
+                    "a shard of another grid (the first shard's is {})",
+                    f.grid_hash
+                ),
+            });
         }
-        manifest.get_or_insert(m);
+        run += m.samples_run.unwrap_or(0);
+        resumed += m.samples_resumed.unwrap_or(0);
+        wall += m.wall_time_s.unwrap_or(0.0);
+        threads += m.threads.unwrap_or(0);
+        shards.push(serde_json::json!({
+            "dir": d, "shard": m.shard, "threads": m.threads,
+            "samples_run": m.samples_run, "samples_resumed": m.samples_resumed,
+            "wall_time_s": m.wall_time_s,
+        }));
+        if first.is_none() {
+            first = Some((raw, m));
+        }
     }
+    let (raw, m) = first.expect("at least one shard");
     let (Some(ColumnData::U64(cell)), Some(ColumnData::U64(sample))) =
         (all.column("cell"), all.column("sample"))
     else {
-        return Err(VbcvError::Output(
-            "samples.parquet lacks cell/sample columns".into(),
-        ));
+        return Err(VbcvError::BadFile {
+            path: dirs[0].join("samples.parquet"),
+            detail: "lacks the cell/sample columns".into(),
+        });
     };
     let mut order: Vec<usize> = (0..all.rows()).collect();
     order.sort_by_key(|&i| (cell[i], sample[i]));
     for w in order.windows(2) {
         if (cell[w[0]], sample[w[0]]) == (cell[w[1]], sample[w[1]]) {
-            return Err(VbcvError::Output(format!(
-                "duplicate sample (cell {}, sample {}) in the shards",
-                cell[w[0]], sample[w[0]]
-            )));
+            return Err(VbcvError::Invalid {
+                file: PathBuf::from("vbcv merge"),
+                key: "DIR".into(),
+                value: dirs
+                    .iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                reason: format!(
+                    "duplicate sample (cell {}, sample {}) in the shards: a shard is given twice",
+                    cell[w[0]], sample[w[0]]
+                ),
+            });
         }
     }
-    let m = manifest.unwrap_or_default();
-    let expected = m["cells"].as_u64().unwrap_or(0) * m["samples_per_cell"].as_u64().unwrap_or(0);
+    let expected = m.cells * m.samples_per_cell;
     if expected as usize != all.rows() {
-        return Err(VbcvError::Output(format!(
-            "the shards hold {} samples, the grid has {expected}: a shard is missing",
-            all.rows()
-        )));
+        return Err(VbcvError::Invalid {
+            file: PathBuf::from("vbcv merge"),
+            key: "DIR".into(),
+            value: format!("{} folder(s)", dirs.len()),
+            reason: format!(
+                "the shards hold {} samples, the grid has {expected}: a shard is missing",
+                all.rows()
+            ),
+        });
     }
     let merged = all.select_rows(&order);
-    crate::io::run_output::ensure_writable(out)?;
-    let sp = out.join("samples.parquet");
-    write_parquet(&sp, &merged, &[]).map_err(|e| VbcvError::Output(e.to_string()))?;
-    let mut files = vec![sp];
-    let limits = limits_from_manifest(&m, &dirs[0].join("manifest.json"))?;
-    let rule: SafetyRule = serde_json::from_value(m["rule"].clone()).unwrap_or_default();
-    let zs: Vec<String> =
-        serde_json::from_value(m["zone_indicators"].clone()).unwrap_or_else(|_| zones());
-    files.extend(write_report(
-        limits,
-        rule,
-        &zs,
+    let limits = limits_from_manifest(&m, &dirs[0])?;
+    let failed = match merged.column("status") {
+        Some(ColumnData::Str(st)) => st.iter().filter(|s| s.as_str() != "ok").count(),
+        _ => 0,
+    };
+    // Every input is read and checked: only now is the output touched.
+    let lock = FolderLock::acquire(out, &format!("vbcv merge --out {}", out.display()))?;
+    let staging = lock.stage()?;
+    let sp = staging.path().join("samples.parquet");
+    let werr = |e| VbcvError::from_write(&sp, e);
+    let meta = vec![
+        ("engine".to_string(), m.engine.clone()),
+        ("grid".to_string(), m.grid.clone()),
+    ];
+    // The unsharded run writes one batch per part: the same chunks give the
+    // same bytes.
+    let mut w = ParquetStreamWriter::create(&sp, &merged.schema(), &meta).map_err(werr)?;
+    let chunk = m.batch.unwrap_or(merged.rows().max(1)).max(1);
+    let mut lo = 0;
+    while lo < merged.rows() {
+        let hi = (lo + chunk).min(merged.rows());
+        let idx: Vec<usize> = (lo..hi).collect();
+        w.write_batch(&merged.select_rows(&idx)).map_err(werr)?;
+        lo = hi;
+    }
+    w.finish().map_err(werr)?;
+    let mut set = vec!["samples.parquet".to_string()];
+    set.extend(write_report(
+        &limits,
+        m.rule,
+        &m.zone_indicators,
         &merged,
-        out,
-        m["grid"].as_str().unwrap_or("sweep"),
+        staging.path(),
+        &m.grid,
+        Some(&dirs[0].join("samples.parquet")),
     )?);
-    let mut mm = m.clone();
+    let mut mm = raw.clone();
     mm["shard"] = serde_json::json!("merged");
+    mm["shards"] = serde_json::Value::Array(shards);
     mm["results_hash"] = serde_json::json!(format!("{:016x}", merged.content_hash()));
     mm["samples_in_file"] = serde_json::json!(merged.rows());
-    let mp = out.join("manifest.json");
-    write_atomic(
-        &mp,
-        serde_json::to_string_pretty(&mm)
-            .unwrap_or_default()
-            .as_bytes(),
-    )
-    .map_err(|e| VbcvError::Output(e.to_string()))?;
-    files.push(mp);
-    Ok(files)
+    mm["samples_run"] = serde_json::json!(run);
+    mm["samples_resumed"] = serde_json::json!(resumed);
+    mm["samples_failed"] = serde_json::json!(failed);
+    mm["wall_time_s"] = serde_json::json!(wall);
+    mm["threads"] = serde_json::json!(threads);
+    mm["samples_per_second"] = serde_json::json!(if wall > 0.0 { run as f64 / wall } else { 0.0 });
+    commit_set(staging, mm, set)
 }

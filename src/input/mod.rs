@@ -937,7 +937,7 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
 
 /// Read, parse and validate a case file.
 pub fn load_case(path: &Path) -> Result<Case> {
-    let text = std::fs::read_to_string(path).map_err(|source| VbcvError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| VbcvError::Input {
         path: path.to_path_buf(),
         source,
     })?;

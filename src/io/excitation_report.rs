@@ -70,7 +70,7 @@ enum Output {
 /// removed again (and `out_dir` too, if this call created it and it is
 /// empty), so no partial report is left; the error is [`VbcvError::Io`]
 /// naming the path. `sample` must come from `geometry` (same number of
-/// wheelsets), else [`VbcvError::Output`].
+/// wheelsets), else [`VbcvError::Internal`].
 pub fn write_excitation_report(
     case: &Case,
     geometry: &ExcitationGeometry,
@@ -78,7 +78,7 @@ pub fn write_excitation_report(
     out_dir: &Path,
 ) -> Result<Vec<PathBuf>, VbcvError> {
     if sample.hunting.len() != geometry.wheelsets.len() {
-        return Err(VbcvError::Output(format!(
+        return Err(VbcvError::Internal(format!(
             "excitation report: the sample has {} hunting draws but the geometry {} wheelsets",
             sample.hunting.len(),
             geometry.wheelsets.len()
@@ -201,7 +201,7 @@ pub fn write_excitation_report(
 /// Refuses a sample whose arrays do not fit together (possible only for a
 /// sample built by hand), instead of indexing out of range later.
 fn check_shapes(sample: &ExcitationSample) -> Result<(), VbcvError> {
-    let bad = |what: String| Err(VbcvError::Output(format!("excitation report: {what}")));
+    let bad = |what: String| Err(VbcvError::Internal(format!("excitation report: {what}")));
     for (i, r) in sample.rails.iter().enumerate() {
         if r.profiles.iter().any(|p| p.len() != r.len()) {
             return bad(format!(
@@ -278,18 +278,15 @@ fn write_all(
 }
 
 fn table_error(path: &Path, e: TableError) -> VbcvError {
-    match e {
-        TableError::Io { path, source } => VbcvError::Io { path, source },
-        other => VbcvError::Output(format!("{}: {other}", path.display())),
-    }
+    VbcvError::from_write(path, e)
 }
 
 fn plot_error(name: &str, e: crate::io::svg::PlotError) -> VbcvError {
-    VbcvError::Output(format!("{name}: {e}"))
+    VbcvError::Internal(format!("{name}: {e}"))
 }
 
 fn schema_error(name: &str, e: TableError) -> VbcvError {
-    VbcvError::Output(format!("{name}: {e}"))
+    VbcvError::Internal(format!("{name}: {e}"))
 }
 
 fn base_metadata(case: &Case, sample: &ExcitationSample) -> Vec<(String, String)> {

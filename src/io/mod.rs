@@ -2,6 +2,7 @@
 
 pub mod excitation_report;
 pub mod export;
+pub mod folder;
 pub mod run_output;
 pub mod svg;
 pub mod table;

@@ -10,7 +10,10 @@ use crate::safety::Limits;
 use crate::solver::coupled::StepOutput;
 
 fn out_err(path: &Path, e: impl std::fmt::Display) -> VbcvError {
-    VbcvError::Output(format!("cannot write {}: {e}", path.display()))
+    VbcvError::Write {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    }
 }
 
 /// Check that `dir` can be created and written before a run starts, so a
@@ -31,7 +34,7 @@ pub fn history_table(steps: &[StepOutput], loaded_line: usize, vehicles: usize) 
     let col = |f: &dyn Fn(&StepOutput) -> f64| ColumnData::F64(steps.iter().map(f).collect());
     let push = |t: &mut Table, name: String, data: ColumnData| {
         t.push(name, data)
-            .map_err(|e| VbcvError::Output(e.to_string()))
+            .map_err(|e| VbcvError::Internal(format!("time-history table: {e}")))
     };
     push(&mut t, "t_s".into(), col(&|s| s.t))?;
     let l = loaded_line;
