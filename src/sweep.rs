@@ -236,7 +236,7 @@ fn axis_values(name: &str, spec: &AxisSpec, file: &Path) -> Result<Vec<toml::Val
             v.clone()
         }
         AxisSpec::Range { start, stop, step } => {
-            let text = format!("{{start = {start}, stop = {stop}, step = {step}}}");
+            let text = format!("{{start = {start:?}, stop = {stop:?}, step = {step:?}}}");
             if !(*step > 0.0)
                 || !step.is_finite()
                 || !start.is_finite()
@@ -1015,7 +1015,13 @@ fn model_error(plan: &SweepPlan, cell: &Cell, e: VbcvError) -> VbcvError {
                 (
                     structural
                         .iter()
-                        .map(|(k, _)| format!("sweep.{k}"))
+                        .map(|(k, _)| {
+                            if k == "support" {
+                                "sweep.support".to_string()
+                            } else {
+                                format!("sweep.axes.\"{k}\"")
+                            }
+                        })
                         .collect::<Vec<_>>()
                         .join(", "),
                     structural
