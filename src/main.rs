@@ -530,6 +530,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 o.wall_time_s,
                 o.samples_run as f64 / o.wall_time_s.max(1e-9)
             );
+            for n in &o.notes {
+                eprintln!("note: {n}");
+            }
             for f in o.files {
                 println!("  wrote {}", f.display());
             }

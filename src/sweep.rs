@@ -772,6 +772,9 @@ pub struct SweepOutcome {
     pub wall_time_s: f64,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// Notes for the user (a stale lock broken, an interrupted swap
+    /// finished).
+    pub notes: Vec<String>,
 }
 
 /// The samples schema (column names and kinds) of a plan.
@@ -1497,6 +1500,19 @@ pub fn run_prepared(
         &opts.out,
         &format!("vbcv sweep {} --shard {si}/{sn}", plan.file.display()),
     )?;
+    let mut notes = Vec::new();
+    if let Some(h) = &lock.broke_stale {
+        notes.push(format!(
+            "{}: broke the stale lock of a process that is gone ({h})",
+            opts.out.display()
+        ));
+    }
+    if lock.finished_swap {
+        notes.push(format!(
+            "{}: finished replacing the result set that an interrupted run had staged",
+            opts.out.display()
+        ));
+    }
     let parts_dir = opts.out.join(".parts");
     let io = |p: &Path| {
         let p = p.to_path_buf();
@@ -1675,6 +1691,7 @@ pub fn run_prepared(
         failed,
         wall_time_s: wall,
         files,
+        notes,
     })
 }
 

@@ -76,6 +76,21 @@ pub fn is_result_file(name: &str) -> bool {
 /// `samples.parquet`, and no staging folder or temporary. Returns the
 /// manifest.
 pub fn assert_complete_set(dir: &Path) -> serde_json::Value {
+    let m = assert_set(dir);
+    let stray: Vec<String> = std::fs::read_dir(dir)
+        .expect("dir")
+        .flatten()
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| n == ".staging" || n.contains(".tmp-"))
+        .collect();
+    assert!(stray.is_empty(), "{}: leftovers {stray:?}", dir.display());
+    m
+}
+
+/// [`assert_complete_set`] without the leftover check: what a reader sees
+/// right after a writer was killed (its staging folder or temporaries,
+/// which the next writer removes, may still be there).
+pub fn assert_set(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("manifest.json"))
         .unwrap_or_else(|e| panic!("{}: no manifest: {e}", dir.display()));
     let m: serde_json::Value = serde_json::from_str(&text).expect("manifest is JSON");
@@ -106,13 +121,6 @@ pub fn assert_complete_set(dir: &Path) -> serde_json::Value {
         "{}: samples.parquet belongs to the manifest",
         dir.display()
     );
-    let stray: Vec<String> = std::fs::read_dir(dir)
-        .expect("dir")
-        .flatten()
-        .filter_map(|e| e.file_name().into_string().ok())
-        .filter(|n| n == ".staging" || n.contains(".tmp-"))
-        .collect();
-    assert!(stray.is_empty(), "{}: leftovers {stray:?}", dir.display());
     m
 }
 
