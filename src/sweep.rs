@@ -570,7 +570,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         .in_file(path));
     };
     let samples_total = (total as u64).checked_mul(s.samples);
-    if !samples_total.is_some_and(|n| n <= MAX_SAMPLES) {
+    if samples_total.is_none_or(|n| n > MAX_SAMPLES) {
         return Err(Refusal::new(
             "sweep.samples",
             s.samples,
