@@ -42,9 +42,18 @@ pub enum VbcvError {
         /// Modes available.
         available: usize,
     },
-    /// The eigensolver failed.
-    #[error("eigensolver: {0}")]
-    Eigen(String),
+    /// The eigensolver failed, or could not be given the request.
+    #[error(
+        "{}eigensolver: {detail}",
+        .file.as_ref().map(|f| format!("{}: ", f.display())).unwrap_or_default()
+    )]
+    Eigen {
+        /// The input file of the model, once known (see
+        /// [`VbcvError::in_file`]).
+        file: Option<PathBuf>,
+        /// What failed, in one line.
+        detail: String,
+    },
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
@@ -99,6 +108,40 @@ impl Refusal {
 }
 
 impl VbcvError {
+    /// An eigensolver error whose file is not yet known.
+    pub fn eigen(detail: impl Into<String>) -> Self {
+        VbcvError::Eigen {
+            file: None,
+            detail: detail.into(),
+        }
+    }
+
+    /// Name the input file in an error raised by the model layer, which does
+    /// not know it: an eigensolver error without a file, or a refusal of
+    /// `<model>` or `<input>`. Other errors are returned unchanged.
+    pub fn in_file(self, source: &std::path::Path) -> Self {
+        match self {
+            VbcvError::Eigen { file: None, detail } => VbcvError::Eigen {
+                file: Some(source.to_path_buf()),
+                detail,
+            },
+            VbcvError::Invalid {
+                file,
+                key,
+                value,
+                reason,
+            } if file.as_os_str() == "<model>" || file.as_os_str() == "<input>" => {
+                VbcvError::Invalid {
+                    file: source.to_path_buf(),
+                    key,
+                    value,
+                    reason,
+                }
+            }
+            other => other,
+        }
+    }
+
     /// The process exit code for this error (see the README): 2 for bad
     /// input or a model that cannot be analysed, 3 for I/O failures.
     pub fn exit_code(&self) -> i32 {

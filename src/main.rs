@@ -198,20 +198,7 @@ fn prepared(case: &Case) -> anyhow::Result<PreparedBridge> {
 
 /// Errors from the model layer do not know the file; name it.
 fn attach_file(e: VbcvError, case: &Case) -> VbcvError {
-    match e {
-        VbcvError::Invalid {
-            file,
-            key,
-            value,
-            reason,
-        } if file.as_os_str() == "<model>" || file.as_os_str() == "<input>" => VbcvError::Invalid {
-            file: case.source.clone(),
-            key,
-            value,
-            reason,
-        },
-        other => other,
-    }
+    e.in_file(&case.source)
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -273,7 +260,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     None => ModeRequest::MaxFrequency(case.solver.max_frequency_hz),
                 },
             };
-            let basis = modal_analysis(&b.model, &b.assembled, request)?;
+            let basis = modal_analysis(&b.model, &b.assembled, request)
+                .map_err(|e| attach_file(e, &case))?;
             if json {
                 let modes: Vec<serde_json::Value> = basis
                     .modes

@@ -111,7 +111,8 @@ pub fn structural_setup(
         Some(c) => ModeRequest::Count(c),
         None => ModeRequest::MaxFrequency(s.max_frequency_hz),
     };
-    let basis = modal_analysis(&bridge.model, &bridge.assembled, request)?;
+    let basis = modal_analysis(&bridge.model, &bridge.assembled, request)
+        .map_err(|e| e.in_file(&case.source))?;
     if basis.is_empty() {
         return Err(Refusal::new(
             "case.solver.max_frequency_hz",

@@ -732,7 +732,7 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
         if structures.contains_key(&key) {
             continue;
         }
-        let bridge = prepare_bridge(&case.bridge)?;
+        let bridge = prepare_bridge(&case.bridge).map_err(|e| e.in_file(&case.source))?;
         let (basis, modal) = structural_setup(case, &bridge, RunOptions::default())?;
         structures.insert(key, (Arc::new(bridge), basis, modal));
     }

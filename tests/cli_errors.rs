@@ -496,3 +496,77 @@ fn run_with_a_malformed_profile_csv_names_the_line() {
     assert!(!out.exists(), "nothing may be written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Run `vbcv ARGS` with the eigensolver forced to fail (the fault-injection
+/// variable of `vbcv::reduction::modal`); returns (exit code, stderr).
+fn vbcv_eigen_failing(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
+        .args(args)
+        .env(vbcv::reduction::modal::FORCE_EIGEN_FAILURE_ENV, "1")
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn eigensolver_failure_is_a_plain_message_with_exit_2_everywhere() {
+    let dir = scratch("eigen-failure");
+    let file = dir.join("case.toml");
+    std::fs::write(&file, CROSSING).expect("write");
+    let f = file.to_str().expect("utf8");
+    let out = dir.join("out");
+    let o = out.to_str().expect("utf8");
+    for args in [
+        vec!["modes", f],
+        vec!["modes", f, "--max-frequency", "2000"],
+        vec!["modes", f, "--count", "10", "--json"],
+        vec!["run", f, "--out", o],
+        vec!["check", f],
+    ] {
+        let (code, err) = vbcv_eigen_failing(&args);
+        if args[0] == "check" {
+            // `check` does no modal analysis.
+            assert_eq!(code, 0, "{args:?}: {err}");
+            continue;
+        }
+        assert_eq!(code, 2, "{args:?}: exit code {code}, stderr: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{args:?}: one line: {err}");
+        assert!(
+            lines[0].starts_with("error: ")
+                && lines[0].contains("case.toml")
+                && lines[0].contains("eigensolver")
+                && lines[0].contains("did not converge"),
+            "{args:?}: plain message naming the file: {err}"
+        );
+        // No Rust Debug dump of the error value.
+        assert!(
+            !err.contains('{') && !err.contains("NoConvergence"),
+            "{err}"
+        );
+    }
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.map(|e| e.expect("entry").file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "run wrote nothing: {left:?}");
+    // A sweep fails the same way, naming its grid.
+    let grid = Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/nightly.toml");
+    let (code, err) = vbcv_eigen_failing(&[
+        "sweep",
+        grid.to_str().expect("utf8"),
+        "--dry-run",
+        "--out",
+        o,
+    ]);
+    assert_eq!(code, 2, "sweep: {err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("error: ")
+            && last.contains("nightly.toml")
+            && last.contains("eigensolver"),
+        "sweep: {err}"
+    );
+}

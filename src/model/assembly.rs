@@ -185,7 +185,7 @@ pub fn dof_label(model: &FeModel, map: &DofMap, eq: usize) -> String {
 
 fn to_sparse(n: usize, t: &[Triplet<usize, usize, f64>]) -> Result<SparseSym> {
     SparseColMat::try_new_from_triplets(n, n, t)
-        .map_err(|e| VbcvError::Eigen(format!("sparse assembly: {e:?}")))
+        .map_err(|e| VbcvError::eigen(format!("sparse assembly: {e:?}")))
 }
 
 /// Assemble K, M and the link damping over the free DOFs.

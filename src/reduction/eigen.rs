@@ -14,6 +14,12 @@
 //!   the Jacobi-scaled pencil `(SKS, SMS)`, `S = diag(K − σM)^{-1/2}`, so
 //!   results do not depend on the units of the DOFs (any symmetric diagonal
 //!   rescaling of `K` and `M` gives the same eigenvalues up to rounding).
+//! * Wide windows and large counts, whose top modes one shift at the bottom
+//!   of the spectrum cannot resolve (their `θ = 1/(ω² − σ)` crowd near
+//!   zero), are sliced: one `LDLᵀ` factorisation of the indefinite `K − σM`
+//!   per slice of about [`SLICE_MODES`] modes, each slice checked by the
+//!   Sturm count of its shifts ([`eigenvalue_count_below`]: the negative
+//!   pivots of `K − σM` are the eigenvalues below `σ`).
 //! * [`lowest_eigenpairs_dense`]: dense reference path for small models
 //!   (`K = LLᵀ`, symmetric eigen-decomposition of `L⁻¹ M L⁻ᵀ`).
 //! * [`SpdSolver`]: reusable sparse SPD factorisation for static solves.
@@ -29,6 +35,7 @@
 //! so results are bit-reproducible on a given machine.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{
@@ -37,8 +44,8 @@ use faer::linalg::triangular_solve::{
 use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
-    factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering, factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Accum, Conj, Mat, MatMut, MatRef, Par, Side, Spec};
@@ -116,6 +123,20 @@ pub enum EigenError {
         /// Restart cycles performed.
         iterations: usize,
     },
+    /// Spectrum slicing could not find every eigenvalue that the Sturm
+    /// count puts below the cut-off, even with larger requests.
+    #[error(
+        "only {found} of the {expected} eigenvalues below ω² = {omega2:e} rad²/s² (Sturm count) \
+         were found and verified"
+    )]
+    MissedModes {
+        /// Eigenpairs found and verified, from the bottom of the window.
+        found: usize,
+        /// Eigenvalues in the window, by the Sturm count.
+        expected: usize,
+        /// Cut-off `ω²` (rad²/s²).
+        omega2: f64,
+    },
     /// Malformed input: non-square or inconsistent matrix sizes, non-finite
     /// entries, a matrix that is not stored symmetrically (both triangles
     /// are required), or invalid [`LanczosOptions`]. `detail` explains.
@@ -172,8 +193,15 @@ impl Default for LanczosOptions {
 pub struct SpdSolver {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
-    /// `1/√a_jj` (Jacobi scaling).
+    /// `1/√|a_jj|` (Jacobi scaling).
     scale: Vec<f64>,
+    /// `true` for an `LDLᵀ` factorisation of a symmetric indefinite matrix
+    /// (the shifted operators of spectrum slicing); `false` for `LLᵀ`.
+    indefinite: bool,
+    /// Number of negative pivots of `D` (always 0 for `LLᵀ`): by Sylvester's
+    /// law of inertia, the number of eigenvalues of `(K, M)` below `σ` when
+    /// the matrix is `K − σM`.
+    negative_pivots: usize,
 }
 
 impl SpdSolver {
@@ -192,7 +220,7 @@ impl SpdSolver {
         }
         check_finite_sparse(a, "A")?;
         let (col_ptr, row_idx, val) = lower_triangle(a, None);
-        Self::from_lower(a.nrows(), col_ptr, row_idx, val, "A")
+        Self::from_lower(a.nrows(), col_ptr, row_idx, val, "A", false)
     }
 
     /// Solves `A x = b` in place: on entry `rhs` holds `b`, on exit `x`.
@@ -225,12 +253,7 @@ impl SpdSolver {
             scale_in_place(rhs.col_as_slice_mut(c), &self.scale);
         }
         let mut buf = self.solve_buffer(rhs.ncols());
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs.as_mut(),
-            Par::Seq,
-            MemStack::new(&mut buf),
-        );
+        self.solve_factored(rhs.as_mut(), &mut buf);
         for c in 0..rhs.ncols() {
             scale_in_place(rhs.col_as_slice_mut(c), &self.scale);
         }
@@ -261,12 +284,27 @@ impl SpdSolver {
     /// buffer from `solve_buffer(1)`.
     fn solve_jacobi_slice(&self, y: &mut [f64], buf: &mut MemBuffer) {
         let n = y.len();
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(y, n, 1),
-            Par::Seq,
-            MemStack::new(buf),
-        );
+        self.solve_factored(MatMut::from_column_major_slice_mut(y, n, 1), buf);
+    }
+
+    /// Applies the inverse of the factorised (Jacobi-scaled) matrix to the
+    /// columns of `rhs`, with the `LLᵀ` or the `LDLᵀ` factor.
+    fn solve_factored(&self, rhs: MatMut<'_, f64>, buf: &mut MemBuffer) {
+        if self.indefinite {
+            LdltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                MemStack::new(buf),
+            );
+        } else {
+            LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                MemStack::new(buf),
+            );
+        }
     }
 
     /// Solves `(D A D) Y = C` in place for all columns (no scaling by `D`).
@@ -275,32 +313,39 @@ impl SpdSolver {
             return;
         }
         let mut buf = self.solve_buffer(rhs.ncols());
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs.as_mut(),
-            Par::Seq,
-            MemStack::new(&mut buf),
-        );
+        self.solve_factored(rhs.as_mut(), &mut buf);
     }
 
     /// Factorises a matrix given by its lower triangle (sorted rows, diagonal
-    /// present and first in every column).
+    /// present and first in every column): `LLᵀ` of an SPD matrix, or, with
+    /// `indefinite`, `LDLᵀ` (no pivoting) of a symmetric indefinite one.
     fn from_lower(
         n: usize,
         col_ptr: Vec<usize>,
         row_idx: Vec<usize>,
         mut val: Vec<f64>,
         what: &str,
+        indefinite: bool,
     ) -> Result<Self, EigenError> {
         let mut scale = vec![0.0; n];
         for j in 0..n {
             let d = val[col_ptr[j]];
-            if !(d > 0.0 && d.is_finite()) {
+            let ok = if indefinite {
+                d != 0.0 && d.is_finite()
+            } else {
+                d > 0.0 && d.is_finite()
+            };
+            if !ok {
                 return Err(EigenError::NotPositiveDefinite {
-                    detail: format!("diagonal entry {j} of {what} is {d:e}, must be > 0"),
+                    detail: format!(
+                        "diagonal entry {j} of {what} is {d:e}, must be {}",
+                        if indefinite { "non-zero" } else { "> 0" }
+                    ),
                 });
             }
-            scale[j] = 1.0 / d.sqrt();
+            // A congruence by a positive diagonal keeps the inertia, so the
+            // scaled LDLᵀ counts the same negative pivots.
+            scale[j] = 1.0 / d.abs().sqrt();
         }
         for j in 0..n {
             for p in col_ptr[j]..col_ptr[j + 1] {
@@ -327,6 +372,9 @@ impl SpdSolver {
             }
         }
         let mut values = vec![0.0; symbolic.len_val()];
+        if indefinite {
+            return Self::ldlt_numeric(symbolic, values, sym, &val, scale, what);
+        }
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Spec::default());
         let mut buf = MemBuffer::try_new(req).map_err(|_| EigenError::NotPositiveDefinite {
             detail: format!("out of memory while factorising {what}"),
@@ -374,6 +422,58 @@ impl SpdSolver {
             symbolic,
             values,
             scale,
+            indefinite: false,
+            negative_pivots: 0,
+        })
+    }
+
+    /// Numeric `LDLᵀ` of the Jacobi-scaled symmetric matrix `val` (pattern
+    /// `sym`, lower triangle) and its count of negative pivots. A pivot
+    /// below [`PIVOT_TOL`] in magnitude means the matrix is numerically
+    /// singular (for `K − σM`: `σ` is, to working precision, an eigenvalue),
+    /// and is refused so that the caller can move the shift.
+    fn ldlt_numeric(
+        symbolic: SymbolicCholesky<usize>,
+        mut values: Vec<f64>,
+        sym: SymbolicSparseColMatRef<'_, usize>,
+        val: &[f64],
+        scale: Vec<f64>,
+        what: &str,
+    ) -> Result<Self, EigenError> {
+        let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Spec::default());
+        let mut buf = MemBuffer::try_new(req).map_err(|_| EigenError::NotPositiveDefinite {
+            detail: format!("out of memory while factorising {what}"),
+        })?;
+        symbolic
+            .factorize_numeric_ldlt(
+                &mut values,
+                SparseColMatRef::new(sym, val),
+                Side::Lower,
+                LdltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Spec::default(),
+            )
+            .map_err(|e| EigenError::NotPositiveDefinite {
+                detail: format!("sparse LDLᵀ of {what} failed ({e:?}): the matrix is singular"),
+            })?;
+        let diag = factor_diagonal(&symbolic, &values);
+        let worst = diag.iter().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
+        if !diag.is_empty() && !is_at_least(worst, PIVOT_TOL) {
+            return Err(EigenError::NotPositiveDefinite {
+                detail: format!(
+                    "{what} is numerically singular: relative LDLᵀ pivot {worst:.3e} \
+                     (< {PIVOT_TOL:e})"
+                ),
+            });
+        }
+        let negative_pivots = diag.iter().filter(|&&d| d < 0.0).count();
+        Ok(Self {
+            symbolic,
+            values,
+            scale,
+            indefinite: true,
+            negative_pivots,
         })
     }
 }
@@ -842,11 +942,33 @@ impl<'a> ShiftInvert<'a> {
         Ok(mass_dofs)
     }
 
+    /// Factorises `K − σM` with Cholesky (`σ` below the spectrum).
     fn factor(
         k: SparseColMatRef<'a, usize, f64>,
         m: SparseColMatRef<'a, usize, f64>,
         sigma: f64,
         mass_dofs: usize,
+    ) -> Result<Self, EigenError> {
+        Self::factor_kind(k, m, sigma, mass_dofs, false)
+    }
+
+    /// Factorises `K − σM` with `LDLᵀ` (`σ` anywhere, not an eigenvalue);
+    /// `solver.negative_pivots` is then the number of eigenvalues below `σ`.
+    fn factor_indefinite(
+        k: SparseColMatRef<'a, usize, f64>,
+        m: SparseColMatRef<'a, usize, f64>,
+        sigma: f64,
+        mass_dofs: usize,
+    ) -> Result<Self, EigenError> {
+        Self::factor_kind(k, m, sigma, mass_dofs, true)
+    }
+
+    fn factor_kind(
+        k: SparseColMatRef<'a, usize, f64>,
+        m: SparseColMatRef<'a, usize, f64>,
+        sigma: f64,
+        mass_dofs: usize,
+        indefinite: bool,
     ) -> Result<Self, EigenError> {
         let (col_ptr, row_idx, val) = lower_triangle(k, Some((m, sigma)));
         let what = if sigma == 0.0 {
@@ -854,7 +976,7 @@ impl<'a> ShiftInvert<'a> {
         } else {
             format!("K − σM (σ = {sigma:e})")
         };
-        let solver = SpdSolver::from_lower(k.nrows(), col_ptr, row_idx, val, &what)?;
+        let solver = SpdSolver::from_lower(k.nrows(), col_ptr, row_idx, val, &what, indefinite)?;
         let scaled = |a: SparseColMatRef<'_, usize, f64>| -> Vec<f64> {
             let s = &solver.scale;
             let mut v = Vec::with_capacity(a.val().len());
@@ -897,6 +1019,11 @@ impl<'a> ShiftInvert<'a> {
 /// [`LanczosOptions`]). More precisely: the `count` eigenvalues closest to
 /// and above the shift, which are the lowest ones since `K − σM` must be SPD.
 ///
+/// A Sturm count just below the highest eigenvalue found checks that none
+/// was missed. When one shift does not resolve all `count` modes within
+/// [`SINGLE_SHIFT_CYCLES`] restart cycles, or misses one, the spectrum is
+/// sliced as in [`eigenpairs_below_sparse`].
+///
 /// Errors: [`EigenError::NotPositiveDefinite`] if `K − σM` cannot be
 /// Cholesky-factorised (singular `K` with `σ = 0`, shift too high),
 /// [`EigenError::TooManyModes`] if `count` exceeds the number of DOFs with
@@ -923,17 +1050,70 @@ pub fn lowest_eigenpairs_sparse(
         });
     }
     let op = ShiftInvert::factor(k, m, opts.shift, mass_dofs)?;
-    lanczos(&op, count, opts)
+    let capped = LanczosOptions {
+        max_iterations: opts.max_iterations.min(SINGLE_SHIFT_CYCLES),
+        ..*opts
+    };
+    match lanczos(&op, count, &capped) {
+        Ok(pairs) => {
+            if none_missed(k, m, &pairs.eigenvalues, 0, mass_dofs)? {
+                return Ok(pairs);
+            }
+        }
+        // One shift cannot resolve the top of a wide spectrum: slice it.
+        Err(EigenError::NoConvergence { .. }) => {}
+        Err(e) => return Err(e),
+    }
+    slice_window(k, m, op, count, None, opts)
+}
+
+/// Relative distance below the highest of a set of eigenvalues at which
+/// [`none_missed`] takes its Sturm count (modes closer to it than this are
+/// taken as copies of it).
+const COMPLETE_RTOL: f64 = 1e-9;
+
+/// Whether `found` (ascending, all above a shift with `below` eigenvalues
+/// under it) holds every eigenvalue between that shift and its highest
+/// value: the Sturm count just below the highest value must equal `below`
+/// plus the found values under that point.
+fn none_missed(
+    k: SparseColMatRef<'_, usize, f64>,
+    m: SparseColMatRef<'_, usize, f64>,
+    found: &[f64],
+    below: usize,
+    mass_dofs: usize,
+) -> Result<bool, EigenError> {
+    let Some(&top) = found.last() else {
+        return Ok(true);
+    };
+    let probe = top - COMPLETE_RTOL * top.abs();
+    let under = found.iter().filter(|&&l| l < probe).count();
+    Ok(sturm_count(k, m, probe, mass_dofs)? == below + under)
 }
 
 /// All eigenpairs with `ω² ≤ omega2_max` (rad²/s²) of the sparse problem,
-/// ascending; the requested count is doubled until the largest converged
-/// eigenvalue exceeds the cut-off (or all finite modes are found). The
-/// factorisation of `K − σM` is computed once and reused. Only eigenvalues
-/// above `opts.shift` exist for this solver (see [`LanczosOptions::shift`]).
+/// ascending. Only eigenvalues above `opts.shift` exist for this solver
+/// (see [`LanczosOptions::shift`]).
+///
+/// How many eigenvalues the window holds is known beforehand from a Sturm
+/// count (the negative pivots of an `LDLᵀ` factorisation of
+/// `K − omega2_max·M`, Sylvester's law of inertia), and the result is
+/// checked against it, so no mode inside the window is missed. Small
+/// windows are solved with the one shift `opts.shift`, requesting 16, 32, 64
+/// or 128 modes (the smallest of these above the count, as the window
+/// growth has always done, so their results are unchanged). Wider windows, and
+/// small ones that this does not resolve, are cut into slices of about
+/// [`SLICE_MODES`] modes: shift-invert Lanczos about a shift at the bottom
+/// of each slice (`LDLᵀ` of the indefinite `K − σM`), the next shift placed
+/// in the widest relative gap near the top of the modes found, where its
+/// Sturm count checks that every eigenvalue below it was found. With one
+/// shift only, the modes near the top of a wide window have nearly equal
+/// `θ = 1/(ω² − σ)` and converge too slowly.
 ///
 /// Errors as [`lowest_eigenpairs_sparse`] (never `TooManyModes`);
-/// a non-finite `omega2_max` is a [`EigenError::DimensionMismatch`].
+/// a non-finite `omega2_max` is a [`EigenError::DimensionMismatch`];
+/// [`EigenError::NoConvergence`] also when the Sturm count shows that modes
+/// were missed and repeated attempts did not find them.
 pub fn eigenpairs_below_sparse(
     k: SparseColMatRef<'_, usize, f64>,
     m: SparseColMatRef<'_, usize, f64>,
@@ -957,42 +1137,268 @@ pub fn eigenpairs_below_sparse(
         return Ok(empty());
     }
     let op = ShiftInvert::factor(k, m, opts.shift, mass_dofs)?;
-    let mut available = mass_dofs;
-    let mut count = available.min(16);
-    loop {
-        let pairs = match lanczos(&op, count, opts) {
-            Ok(p) => p,
-            Err(EigenError::TooManyModes { available: a, .. }) if a < count => {
-                available = a;
-                count = a;
-                if a == 0 {
-                    return Ok(empty());
+    let total = sturm_count(k, m, omega2_max, mass_dofs)?;
+    if total == 0 {
+        return Ok(empty());
+    }
+    let within = |pairs: EigenPairs| -> Option<EigenPairs> {
+        let keep = pairs
+            .eigenvalues
+            .iter()
+            .take_while(|&&l| l <= omega2_max)
+            .count();
+        (keep == total).then(|| truncated(pairs, keep))
+    };
+    // The single-shift request of the old window growth: 16 modes, doubled
+    // until more than the window holds (or all modes).
+    let mut count = mass_dofs.min(16);
+    while count <= total && count < mass_dofs {
+        count = (2 * count).min(mass_dofs);
+    }
+    if count <= SINGLE_SHIFT_MODES {
+        let capped = LanczosOptions {
+            max_iterations: opts.max_iterations.min(SINGLE_SHIFT_CYCLES),
+            ..*opts
+        };
+        let mut attempt = lanczos(&op, count, &capped);
+        if let Err(EigenError::TooManyModes { available, .. }) = attempt
+            && available < count
+            && available >= total
+        {
+            // M is rank-deficient: fewer finite modes than DOFs with mass.
+            attempt = lanczos(&op, available, &capped);
+        }
+        match attempt {
+            Ok(pairs) => {
+                if let Some(p) = within(pairs) {
+                    return Ok(p);
                 }
+            }
+            Err(EigenError::NoConvergence { .. } | EigenError::TooManyModes { .. }) => {}
+            Err(e) => return Err(e),
+        }
+    }
+    slice_window(k, m, op, total, Some(omega2_max), opts)
+}
+
+/// Modes requested per slice of the spectrum-slicing path.
+pub const SLICE_MODES: usize = 32;
+
+/// Largest single-shift request of [`eigenpairs_below_sparse`] before it
+/// slices the window.
+const SINGLE_SHIFT_MODES: usize = 128;
+
+/// Restart cycles allowed to a single-shift attempt before the spectrum is
+/// sliced instead (the converging cases of the project's models need at
+/// most about 20; the cap only decides how soon a slow one gives way).
+pub const SINGLE_SHIFT_CYCLES: usize = 40;
+
+/// Residual tolerance of the slices relative to `opts.tol`.
+const SLICE_TOL_FACTOR: f64 = 1e-3;
+
+/// Attempts per slice (each with a larger request) before giving up.
+const SLICE_ATTEMPTS: usize = 4;
+
+/// The first `keep` pairs.
+fn truncated(pairs: EigenPairs, keep: usize) -> EigenPairs {
+    let vectors = pairs.vectors.as_ref().subcols(0, keep).to_owned();
+    let mut eigenvalues = pairs.eigenvalues;
+    eigenvalues.truncate(keep);
+    EigenPairs {
+        eigenvalues,
+        vectors,
+    }
+}
+
+/// Number of eigenvalues of `(K, M)` below `sigma` (rad²/s²): the negative
+/// pivots of an `LDLᵀ` factorisation of `K − σM` (Sylvester's law of
+/// inertia; degrees of freedom without mass have infinite eigenvalues and
+/// are never counted). A `sigma` that is, to working precision, an
+/// eigenvalue is moved up by a relative `1e-10` (up to three times), so an
+/// eigenvalue within that distance of `sigma` may or may not be counted.
+///
+/// Errors: [`EigenError::DimensionMismatch`] for malformed input or a
+/// non-finite `sigma`, [`EigenError::NotPositiveDefinite`] if `M` has a
+/// negative diagonal entry or `K − σM` stays singular.
+pub fn eigenvalue_count_below(
+    k: SparseColMatRef<'_, usize, f64>,
+    m: SparseColMatRef<'_, usize, f64>,
+    sigma: f64,
+) -> Result<usize, EigenError> {
+    let opts = LanczosOptions {
+        shift: sigma,
+        ..LanczosOptions::default()
+    };
+    let mass_dofs = ShiftInvert::validate(k, m, &opts)?;
+    sturm_count(k, m, sigma, mass_dofs)
+}
+
+/// [`eigenvalue_count_below`] on validated input.
+fn sturm_count(
+    k: SparseColMatRef<'_, usize, f64>,
+    m: SparseColMatRef<'_, usize, f64>,
+    sigma: f64,
+    mass_dofs: usize,
+) -> Result<usize, EigenError> {
+    if k.nrows() == 0 {
+        return Ok(0);
+    }
+    let step = 1e-10 * sigma.abs().max(f64::MIN_POSITIVE);
+    factor_near(k, m, sigma, step, mass_dofs).map(|op| op.solver.negative_pivots)
+}
+
+/// `LDLᵀ` of `K − σM`, moving `σ` up by `step` (up to three times) while
+/// the matrix is numerically singular.
+fn factor_near<'a>(
+    k: SparseColMatRef<'a, usize, f64>,
+    m: SparseColMatRef<'a, usize, f64>,
+    sigma: f64,
+    step: f64,
+    mass_dofs: usize,
+) -> Result<ShiftInvert<'a>, EigenError> {
+    let mut s = sigma;
+    let mut tries = 0;
+    loop {
+        match ShiftInvert::factor_indefinite(k, m, s, mass_dofs) {
+            Err(EigenError::NotPositiveDefinite { .. }) if tries < 3 => {
+                tries += 1;
+                s += step;
+            }
+            other => return other,
+        }
+    }
+}
+
+/// Spectrum slicing for the lowest `total` eigenpairs above the shift of
+/// the factorised operator `first` (all eigenvalues lie above it): the
+/// window `(first.sigma, cutoff]` when a cut-off is given (it then holds
+/// `total` eigenvalues by the Sturm count), else simply the lowest `total`.
+fn slice_window<'a>(
+    k: SparseColMatRef<'a, usize, f64>,
+    m: SparseColMatRef<'a, usize, f64>,
+    first: ShiftInvert<'a>,
+    total: usize,
+    cutoff: Option<f64>,
+    opts: &LanczosOptions,
+) -> Result<EigenPairs, EigenError> {
+    let omega2_max = cutoff.unwrap_or(f64::INFINITY);
+    let n = k.nrows();
+    let mass_dofs = first.mass_dofs;
+    let mut eigenvalues = Vec::with_capacity(total);
+    let mut vectors = Mat::zeros(n, total);
+    let mut op = first;
+    // Eigenvalues below the current shift (all found).
+    let mut below = 0usize;
+    let mut block = SLICE_MODES;
+    let mut extra = 0usize;
+    let mut attempts = 0;
+    let mut last_failure: Option<EigenError> = None;
+    let mut store = |pairs: &EigenPairs, keep: usize, eigenvalues: &mut Vec<f64>| {
+        let at = eigenvalues.len();
+        vectors
+            .as_mut()
+            .subcols_mut(at, keep)
+            .copy_from(pairs.vectors.as_ref().subcols(0, keep));
+        eigenvalues.extend_from_slice(&pairs.eigenvalues[..keep]);
+    };
+    while eigenvalues.len() < total {
+        if attempts >= SLICE_ATTEMPTS {
+            return Err(last_failure.unwrap_or(EigenError::NoConvergence {
+                converged: eigenvalues.len(),
+                requested: total,
+                iterations: attempts,
+            }));
+        }
+        attempts += 1;
+        let remaining = total - eigenvalues.len();
+        let last = remaining <= block;
+        let want = if last { remaining } else { block };
+        // A retry asks for more modes: a different Krylov space.
+        let c = (want + extra).min(mass_dofs - below);
+        // Slices are new results (no earlier ones to reproduce): converge
+        // them further, to the round-off floor where that comes within
+        // reach, else to `opts.tol` (clusters of near-equal modes).
+        let tight = LanczosOptions {
+            tol: opts.tol * SLICE_TOL_FACTOR,
+            max_iterations: opts.max_iterations.min(SINGLE_SHIFT_CYCLES),
+            ..*opts
+        };
+        let attempt = match lanczos(&op, c, &tight) {
+            Err(EigenError::NoConvergence { .. }) => lanczos(&op, c, opts),
+            other => other,
+        };
+        let pairs = match attempt {
+            Ok(p) => p,
+            Err(e @ (EigenError::NoConvergence { .. } | EigenError::TooManyModes { .. })) => {
+                // A smaller slice converges more easily.
+                last_failure = Some(match e {
+                    EigenError::NoConvergence { iterations, .. } => EigenError::NoConvergence {
+                        converged: eigenvalues.len(),
+                        requested: total,
+                        iterations,
+                    },
+                    other => other,
+                });
+                block = (block / 2).max(4);
                 continue;
             }
             Err(e) => return Err(e),
         };
-        let last = pairs
-            .eigenvalues
-            .last()
-            .copied()
-            .unwrap_or(f64::NEG_INFINITY);
-        if last > omega2_max || count >= available {
-            let keep = pairs
-                .eigenvalues
-                .iter()
-                .take_while(|&&l| l <= omega2_max)
-                .count();
-            let vectors = pairs.vectors.as_ref().subcols(0, keep).to_owned();
-            let mut eigenvalues = pairs.eigenvalues;
-            eigenvalues.truncate(keep);
-            return Ok(EigenPairs {
-                eigenvalues,
-                vectors,
-            });
+        let lam = &pairs.eigenvalues;
+        if last {
+            let keep = lam.iter().take_while(|&&l| l <= omega2_max).count();
+            // With a cut-off the Sturm count of the window proves the set
+            // complete; for a count, check just below the highest.
+            if keep >= remaining
+                && (cutoff.is_some() || none_missed(k, m, &lam[..remaining], below, mass_dofs)?)
+            {
+                store(&pairs, remaining, &mut eigenvalues);
+                break;
+            }
+        } else {
+            // Split in the widest relative gap of the upper half, so that a
+            // cluster of near-equal modes is not cut.
+            let j = (want / 2..c)
+                .max_by(|&a, &b| {
+                    let g = |i: usize| (lam[i] - lam[i - 1]) / lam[i].abs().max(f64::MIN_POSITIVE);
+                    g(a).total_cmp(&g(b)).then(b.cmp(&a))
+                })
+                .unwrap_or(want - 1)
+                .max(1);
+            let tau = 0.5 * (lam[j - 1] + lam[j]);
+            if tau < omega2_max {
+                let next = factor_near(k, m, tau, 1e-3 * (lam[j] - lam[j - 1]), mass_dofs)?;
+                if next.solver.negative_pivots == below + j {
+                    store(&pairs, j, &mut eigenvalues);
+                    below = next.solver.negative_pivots;
+                    op = next;
+                    attempts = 0;
+                    extra = 0;
+                    block = SLICE_MODES;
+                    continue;
+                }
+            } else {
+                // Everything up to the cut-off was in this request.
+                let keep = lam.iter().take_while(|&&l| l <= omega2_max).count();
+                if keep == remaining {
+                    store(&pairs, keep, &mut eigenvalues);
+                    break;
+                }
+            }
         }
-        count = (2 * count).min(available);
+        // The Sturm count shows modes the Krylov space missed (copies in a
+        // cluster): try again with a larger request.
+        last_failure = Some(EigenError::MissedModes {
+            found: eigenvalues.len(),
+            expected: total,
+            omega2: omega2_max,
+        });
+        extra = (2 * extra).max(8);
     }
+    Ok(EigenPairs {
+        eigenvalues,
+        vectors,
+    })
 }
 
 /// Lanczos workspace: M-orthonormal basis `V`, the M-images of its two most

@@ -106,9 +106,14 @@ fn to_vbcv(e: EigenError) -> VbcvError {
             requested,
             available,
         },
-        other => VbcvError::Eigen(format!("{other:?}")),
+        other => VbcvError::eigen(other.to_string()),
     }
 }
+
+/// Fault injection for tests of the error path: when this environment
+/// variable is set (to anything), [`eigenpairs`] fails as a Lanczos run that
+/// did not converge would, before any work.
+pub const FORCE_EIGEN_FAILURE_ENV: &str = "VBCV_FORCE_EIGEN_FAILURE";
 
 /// Solve for the requested eigenpairs: dense for small models, sparse
 /// shift-invert Lanczos for large ones.
@@ -117,6 +122,16 @@ pub fn eigenpairs(
     request: ModeRequest,
     opts: &LanczosOptions,
 ) -> std::result::Result<EigenPairs, EigenError> {
+    if std::env::var_os(FORCE_EIGEN_FAILURE_ENV).is_some() {
+        return Err(EigenError::NoConvergence {
+            converged: 0,
+            requested: match request {
+                ModeRequest::Count(c) => c,
+                ModeRequest::MaxFrequency(_) => 0,
+            },
+            iterations: opts.max_iterations,
+        });
+    }
     let n = a.dof_map.len();
     let dense = n <= DENSE_LIMIT && opts.shift == 0.0;
     match request {
@@ -186,7 +201,7 @@ pub fn diagnose_mechanism(model: &FeModel, a: &Assembled) -> VbcvError {
             }
         }
         Err(e) => VbcvError::Singular {
-            detail: format!("the stiffness could not be factorised ({e:?})"),
+            detail: format!("the stiffness could not be factorised: {e}"),
             free_dofs: vec![],
         },
     }
@@ -266,9 +281,7 @@ pub fn modal_analysis(model: &FeModel, a: &Assembled, request: ModeRequest) -> R
     let n = a.dof_map.len();
     if let ModeRequest::Count(c) = request {
         if c == 0 {
-            return Err(VbcvError::Eigen(
-                "at least one mode must be requested".into(),
-            ));
+            return Err(VbcvError::eigen("at least one mode must be requested"));
         }
         if c > n {
             return Err(VbcvError::TooManyModes {
