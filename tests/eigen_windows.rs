@@ -109,9 +109,9 @@ fn spmv(a: &SparseColMat<usize, f64>, x: &[f64]) -> Vec<f64> {
 fn abs_mul(a: &SparseColMat<usize, f64>, x: &[f64]) -> Vec<f64> {
     let sym = a.symbolic();
     let mut y = vec![0.0; x.len()];
-    for j in 0..a.ncols() {
+    for (j, xj) in x.iter().enumerate() {
         for p in sym.col_ptr()[j]..sym.col_ptr()[j + 1] {
-            y[sym.row_idx()[p]] += a.val()[p].abs() * x[j].abs();
+            y[sym.row_idx()[p]] += a.val()[p].abs() * xj.abs();
         }
     }
     y
