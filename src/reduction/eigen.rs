@@ -1019,8 +1019,8 @@ impl<'a> ShiftInvert<'a> {
 /// [`LanczosOptions`]). More precisely: the `count` eigenvalues closest to
 /// and above the shift, which are the lowest ones since `K − σM` must be SPD.
 ///
-/// A Sturm count just below the highest eigenvalue found checks that none
-/// was missed. When one shift does not resolve all `count` modes within
+/// A Sturm count in the widest gap of the upper half of the modes found
+/// checks that none below it was missed. When one shift does not resolve all `count` modes within
 /// [`SINGLE_SHIFT_CYCLES`] restart cycles, or misses one, the spectrum is
 /// sliced as in [`eigenpairs_below_sparse`].
 ///
@@ -1067,15 +1067,12 @@ pub fn lowest_eigenpairs_sparse(
     slice_window(k, m, op, count, None, opts)
 }
 
-/// Relative distance below the highest of a set of eigenvalues at which
-/// [`none_missed`] takes its Sturm count (modes closer to it than this are
-/// taken as copies of it).
-const COMPLETE_RTOL: f64 = 1e-9;
-
 /// Whether `found` (ascending, all above a shift with `below` eigenvalues
-/// under it) holds every eigenvalue between that shift and its highest
-/// value: the Sturm count just below the highest value must equal `below`
-/// plus the found values under that point.
+/// under it) holds every eigenvalue between that shift and a probe placed
+/// in the widest relative gap of its upper half: the Sturm count at the
+/// probe must equal `below` plus the found values under it. A wide gap
+/// keeps the probe clear of the backward error of the factorisation, which
+/// for models with near-rigid members is far above `ε` relative to a mode.
 fn none_missed(
     k: SparseColMatRef<'_, usize, f64>,
     m: SparseColMatRef<'_, usize, f64>,
@@ -1083,12 +1080,16 @@ fn none_missed(
     below: usize,
     mass_dofs: usize,
 ) -> Result<bool, EigenError> {
-    let Some(&top) = found.last() else {
+    let len = found.len();
+    if len < 2 {
         return Ok(true);
-    };
-    let probe = top - COMPLETE_RTOL * top.abs();
-    let under = found.iter().filter(|&&l| l < probe).count();
-    Ok(sturm_count(k, m, probe, mass_dofs)? == below + under)
+    }
+    let gap = |i: usize| (found[i] - found[i - 1]) / found[i].abs().max(f64::MIN_POSITIVE);
+    let j = ((len / 2).max(1)..len)
+        .max_by(|&a, &b| gap(a).total_cmp(&gap(b)).then(b.cmp(&a)))
+        .unwrap_or(len - 1);
+    let probe = 0.5 * (found[j - 1] + found[j]);
+    Ok(sturm_count(k, m, probe, mass_dofs)? == below + j)
 }
 
 /// All eigenpairs with `ω² ≤ omega2_max` (rad²/s²) of the sparse problem,
