@@ -1,5 +1,5 @@
 //! Aggregation of Monte Carlo samples into per-cell statistics, speed-limit
-//! tables and safety-zone maps (paper §5, Figs. 11–14; DESIGN §6–7).
+//! tables and safety-zone maps (paper §5, Figs. 11–14; docs/DESIGN.md §6–7).
 //!
 //! The flow is `samples` table → [`aggregate_cells`] → `cells` table →
 //! [`speed_limit_table`] (→ [`speed_limits_markdown`]) and

@@ -16,7 +16,7 @@ impl Recorder for HistoryRecorder {
     }
 }
 
-/// Maxima over time of the response quantities (DESIGN §6).
+/// Maxima over time of the response quantities (docs/DESIGN.md §6).
 ///
 /// Windows: the bridge quantities count at every instant of the run; a
 /// wheelset's quantities (wheel–rail relative displacements, Q/P, ΔP/P

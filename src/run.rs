@@ -57,7 +57,7 @@ pub fn vehicle_matrices(model: &VehicleModel, gravity: f64) -> VehicleMatrices {
     }
 }
 
-/// A vehicle on the elastic contact (DESIGN §3.3): the linearised Hertz
+/// A vehicle on the elastic contact (docs/DESIGN.md §3.3): the linearised Hertz
 /// stiffness at its static wheel load unless given, and the gravitational
 /// stiffness W ε / b unless given. Every wheelset counts two wheels.
 pub fn elastic_vehicle(
@@ -146,7 +146,7 @@ pub fn setup_run_shared(
 ) -> Result<RunSetup> {
     let s = &case.solver;
     let mut warnings = Vec::new();
-    // The step must resolve the highest retained mode (DESIGN §5).
+    // The step must resolve the highest retained mode (docs/DESIGN.md §5).
     let w_max = basis.modes.iter().map(|m| m.omega).fold(0.0, f64::max);
     let t_min = 2.0 * std::f64::consts::PI / w_max;
     if s.dt > t_min / 5.0 {

@@ -1,4 +1,4 @@
-//! Safety indicators, limits and verdicts (paper §5, DESIGN §6).
+//! Safety indicators, limits and verdicts (paper §5, docs/DESIGN.md §6).
 
 use serde::{Deserialize, Serialize};
 

@@ -1001,7 +1001,9 @@ fn model_error(plan: &SweepPlan, cell: &Cell, e: VbcvError) -> VbcvError {
                 reason: format!("{reason} (in {})", cell.describe()),
             }
         }
-        e @ (VbcvError::Eigen { .. } | VbcvError::Singular { .. } | VbcvError::TooManyModes { .. }) => {
+        e @ (VbcvError::Eigen { .. }
+        | VbcvError::Singular { .. }
+        | VbcvError::TooManyModes { .. }) => {
             let structural: Vec<&(String, Coord)> = cell
                 .coords
                 .iter()

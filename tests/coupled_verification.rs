@@ -1,4 +1,4 @@
-//! Verification of the coupled stepper (DESIGN §8): moving force against
+//! Verification of the coupled stepper (docs/DESIGN.md §8): moving force against
 //! Frýba's series solution, sprung mass against an independent modal
 //! reference integrated by adaptive Runge–Kutta, Newmark against exact SDOF
 //! responses, statics and convergence.

@@ -1,4 +1,4 @@
-//! The elastic wheel–rail contact (DESIGN §3.3, beyond the paper's
+//! The elastic wheel–rail contact (docs/DESIGN.md §3.3, beyond the paper's
 //! kinematic Eq. 3): linearised Hertz springs vertically, Kalker creep and
 //! gravitational stiffness laterally. Checked against closed forms (the
 //! static Hertz compression, springs in series) and an independent

@@ -1,5 +1,5 @@
 //! Verification of the bridge finite-element model against closed forms
-//! (DESIGN §8): beam and cantilever frequencies, static deflections, a hand-
+//! (docs/DESIGN.md §8): beam and cantilever frequencies, static deflections, a hand-
 //! computed 3D truss, LRB properties, effective-mass completeness and the
 //! act-truss calibration targets.
 

@@ -192,7 +192,10 @@ fn merge_sums_the_shards_and_writes_the_unsharded_bytes() {
         .sum();
     // The sum of the shards' times, up to the order of the additions.
     let wall = m["wall_time_s"].as_f64().expect("wall");
-    assert!((wall - shard_wall).abs() <= 1e-12 * shard_wall, "{wall} vs {shard_wall}");
+    assert!(
+        (wall - shard_wall).abs() <= 1e-12 * shard_wall,
+        "{wall} vs {shard_wall}"
+    );
 }
 
 #[test]

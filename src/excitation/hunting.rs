@@ -1,4 +1,4 @@
-//! Wheelset hunting (paper Sec. 2.3, Eq. 4; DESIGN §4).
+//! Wheelset hunting (paper Sec. 2.3, Eq. 4; docs/DESIGN.md §4).
 //!
 //! Each wheelset carries a lateral hunting displacement
 //! `z_h(x) = A_h sin(2π x / L_h + φ_h)` (Eq. 4, the `u_h` of Eq. 3) with
@@ -9,7 +9,7 @@
 //! points, r₀: wheel rolling radius, λ: effective conicity, a: half the bogie
 //! wheelbase).
 //!
-//! # Default geometry (DESIGN §3.2)
+//! # Default geometry (docs/DESIGN.md §3.2)
 //!
 //! Wheel radius `r₀ = 0.42 m`, effective conicity `λ = 0.05`, gauge 1.435 m,
 //! bogie wheelbase 2.0 m so `a = 1.0 m`. The gauge is measured between the
@@ -26,14 +26,14 @@ use rand::RngExt;
 
 use super::seeding::{Purpose, SampleKey};
 
-/// Default wheel rolling radius r₀, m (DESIGN §3.2).
+/// Default wheel rolling radius r₀, m (docs/DESIGN.md §3.2).
 pub const DEFAULT_WHEEL_RADIUS_M: f64 = 0.42;
-/// Default effective conicity λ, dimensionless (DESIGN §3.2).
+/// Default effective conicity λ, dimensionless (docs/DESIGN.md §3.2).
 pub const DEFAULT_CONICITY: f64 = 0.05;
 /// Default half distance b between the two wheel–rail contact points of a
 /// wheelset, m: 1.493 m / 2 for the 1.435 m gauge (module documentation).
 pub const DEFAULT_HALF_CONTACT_DISTANCE_M: f64 = 0.7465;
-/// Default half bogie wheelbase a, m (wheelbase 2.0 m, DESIGN §3.2).
+/// Default half bogie wheelbase a, m (wheelbase 2.0 m, docs/DESIGN.md §3.2).
 pub const DEFAULT_HALF_WHEELBASE_M: f64 = 1.0;
 
 /// Klingel's kinematic wavelength of a free wheelset,

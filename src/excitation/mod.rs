@@ -1,4 +1,4 @@
-//! Excitations (paper §2.3, §3, §4.2–4.3; DESIGN §4): seeded random
+//! Excitations (paper §2.3, §3, §4.2–4.3; docs/DESIGN.md §4): seeded random
 //! streams, spectral estimation, track irregularity, wheelset hunting,
 //! turbulent wind and earthquakes.
 

@@ -1,4 +1,4 @@
-//! One Monte Carlo sample of every excitation of a case (DESIGN §4).
+//! One Monte Carlo sample of every excitation of a case (docs/DESIGN.md §4).
 //!
 //! [`draw_excitations`] turns a validated [`Case`], the [`ExcitationGeometry`]
 //! (where and when excitations are needed) and a [`SampleKey`] into an

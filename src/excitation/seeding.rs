@@ -1,4 +1,4 @@
-//! Seeded random streams (DESIGN §1).
+//! Seeded random streams (docs/DESIGN.md §1).
 //!
 //! Every random draw in vbcv comes from a `ChaCha8Rng` whose seed is derived
 //! from `(base_seed, cell, sample, purpose)` alone. Nothing depends on the

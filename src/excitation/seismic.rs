@@ -1,6 +1,6 @@
 //! Seismic excitation (paper §4.3): ground-motion records, their scaling to
 //! a target PGA and placement in time, and synthetic non-stationary ground
-//! motion (DESIGN §4).
+//! motion (docs/DESIGN.md §4).
 //!
 //! The paper applies the El Centro wave as a uniform (no multi-support, no
 //! travelling-wave) lateral support acceleration, scaled to 0.34 g, with "the
@@ -27,7 +27,7 @@ use rustfft::num_complex::Complex64;
 
 use super::seeding::{Purpose, SampleKey};
 
-/// Standard gravity, m/s² (DESIGN §1: PGA in g with g = 9.80665 m/s²).
+/// Standard gravity, m/s² (docs/DESIGN.md §1: PGA in g with g = 9.80665 m/s²).
 pub const G: f64 = 9.80665;
 
 /// Relative tolerance on the time step of a two-column record.
@@ -536,7 +536,7 @@ pub fn read_two_column(path: &Path) -> Result<GroundMotion, SeismicError> {
 }
 
 /// Parameters of the synthetic non-stationary ground motion: Clough–Penzien
-/// filtered white noise times a Jennings envelope (DESIGN §4, "beyond the
+/// filtered white noise times a Jennings envelope (docs/DESIGN.md §4, "beyond the
 /// paper").
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]

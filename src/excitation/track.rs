@@ -1,4 +1,4 @@
-//! Track irregularity (paper Sec. 3.1, Eq. 13, Table 1; DESIGN §4).
+//! Track irregularity (paper Sec. 3.1, Eq. 13, Table 1; docs/DESIGN.md §4).
 //!
 //! * [`Eq13Coefficients`] and [`CHINA_60KG_SEAMLESS`]: the rational PSD of
 //!   Eq. (13), `S(f) = A (f² + B f + C) / (f⁴ + D f³ + E f² + F f + G)`, with
@@ -1160,7 +1160,7 @@ mod tests {
 
     #[test]
     fn band_variance_matches_design() {
-        // DESIGN §4: σ ≈ 1.3–1.6 mm over 1–30 m. Midpoint rule with 400 000
+        // docs/DESIGN.md §4: σ ≈ 1.3–1.6 mm over 1–30 m. Midpoint rule with 400 000
         // cells (independent script): 2.611760, 2.562882, 2.046901, 1.693942 mm².
         let want = [2.611760, 2.562882, 2.046901, 1.693942];
         for (c, w) in CHINA_60KG_SEAMLESS.iter().zip(want) {

@@ -1,6 +1,6 @@
 //! Turbulent wind (paper §3.2, Eqs. 14–17) and quasi-steady buffeting forces.
 //!
-//! Axes (DESIGN §1): x along the bridge, y vertical (up), z lateral. The mean
+//! Axes (docs/DESIGN.md §1): x along the bridge, y vertical (up), z lateral. The mean
 //! wind blows across the bridge, along **+z**, so the along-wind fluctuation
 //! is the lateral component `w` and the vertical fluctuation is `v` (Eq. 14):
 //!
@@ -428,7 +428,7 @@ pub fn lumley_panofsky_vertical_psd(
     3.36 * height * u_star * u_star / (mean_at_height * (1.0 + 10.0 * f.powf(5.0 / 3.0)))
 }
 
-/// Davenport coherence `exp(−C n Δ / Ū)` (§3.2, DESIGN §4), dimensionless.
+/// Davenport coherence `exp(−C n Δ / Ū)` (§3.2, docs/DESIGN.md §4), dimensionless.
 ///
 /// `n_hz` in Hz, `separation_m` the distance `Δ` between the two points in
 /// m, `mean_speed` the mean speed `Ū` of the pair in m/s and `decay_c` the
@@ -528,7 +528,7 @@ pub struct VehicleWindLoad {
 }
 
 /// Quasi-steady wind load on vehicle + container with the relative wind
-/// including the vehicle's own speed (§3.2, DESIGN §4).
+/// including the vehicle's own speed (§3.2, docs/DESIGN.md §4).
 ///
 /// Relative wind `U_R² = (Ū + w)² + V²`, yaw `β = atan2(Ū + w, V)`:
 /// * side force `F_s = ½ρ U_R² C_s(β) A_side` ([`vehicle_side_force_coefficient`]);

@@ -1,5 +1,5 @@
 //! The parametric truss bridge of the automated container terminal
-//! (`model = "act-truss"`, DESIGN §3.1).
+//! (`model = "act-truss"`, docs/DESIGN.md §3.1).
 //!
 //! Layout (a deck truss; x along the track, y up, z lateral):
 //! - two Warren main trusses with verticals at z = ±`truss_spacing`/2, of
@@ -514,7 +514,7 @@ impl ActTrussParams {
 
 /// Give every LRB link the equivalent dashpot c = 2 ξ_eff K_eff / ω in its
 /// horizontal directions, where ω is the isolated (lowest lateral) mode's
-/// circular frequency (DESIGN §3.1).
+/// circular frequency (docs/DESIGN.md §3.1).
 pub fn set_lrb_dashpots(model: &mut FeModel, lrb: &LrbParams, isolated_omega: f64) {
     let e = lrb.equivalent();
     let c = super::bearing::equivalent_dashpot(

@@ -1,4 +1,4 @@
-//! Lead rubber bearings: the paper's equivalent linear model (DESIGN §3.1).
+//! Lead rubber bearings: the paper's equivalent linear model (docs/DESIGN.md §3.1).
 
 use serde::{Deserialize, Serialize};
 
@@ -95,7 +95,7 @@ impl LrbParams {
         Ok(())
     }
 
-    /// The equivalent linear stiffness and damping (DESIGN §3.1).
+    /// The equivalent linear stiffness and damping (docs/DESIGN.md §3.1).
     pub fn equivalent(&self) -> LrbEquivalent {
         let qd = self.characteristic_strength;
         let kd = self.post_yield_stiffness;

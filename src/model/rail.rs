@@ -1,6 +1,6 @@
 //! Points on the rails: where a wheel stands, and how the rail displacement
 //! there follows from the nodal DOFs (Hermite cubic shape functions of the
-//! rail's frame elements, DESIGN §3.3).
+//! rail's frame elements, docs/DESIGN.md §3.3).
 
 use super::assembly::DofMap;
 use super::elements::{hermite, hermite_slope};

@@ -1,4 +1,4 @@
-//! Vehicle substructure parameters (DESIGN §3.2).
+//! Vehicle substructure parameters (docs/DESIGN.md §3.2).
 
 use serde::{Deserialize, Serialize};
 
@@ -8,7 +8,7 @@ use crate::error::Refusal;
 /// container (one rigid body), two bogies with primary and secondary
 /// suspensions in x, y and z, four wheelsets. Stiffnesses and dampers are
 /// per wheel (primary) and per bogie side (secondary). Defaults in brackets;
-/// the paper gives none, so they follow DESIGN §3.2 and usual freight-bogie
+/// the paper gives none, so they follow docs/DESIGN.md §3.2 and usual freight-bogie
 /// values (see the README for the reasoning).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! Vehicle substructure matrices in physical coordinates (DESIGN §3.2).
+//! Vehicle substructure matrices in physical coordinates (docs/DESIGN.md §3.2).
 //!
 //! A vehicle has free DOFs `v` (car body and bogies) and wheelset
 //! coordinates `w` that follow the rails (Eq. 3): per wheelset the vertical
@@ -75,7 +75,7 @@ pub struct VehicleMatrices {
     pub elastic_wheelsets: Option<usize>,
 }
 
-/// The linearised elastic wheel–rail contact of one vehicle (DESIGN §3.3,
+/// The linearised elastic wheel–rail contact of one vehicle (docs/DESIGN.md §3.3,
 /// beyond the paper's kinematic Eq. 3): per wheel a Hertz spring normal to
 /// the rail, per wheelset laterally Kalker's linear creep force and the
 /// gravitational stiffness of the coned wheels.

@@ -1,5 +1,5 @@
 //! Modal analysis of the bridge: the lowest free-interface modes Φ_k
-//! (mass-normalised, DESIGN §3.3), their dominant directions, effective
+//! (mass-normalised, docs/DESIGN.md §3.3), their dominant directions, effective
 //! modal masses and the Rayleigh damping of Eq. 2.
 
 use faer::Mat;

@@ -1,4 +1,4 @@
-//! The coupled vehicle–bridge stepper (paper Eqs. 5–12, DESIGN §3.3, §5).
+//! The coupled vehicle–bridge stepper (paper Eqs. 5–12, docs/DESIGN.md §3.3, §5).
 //!
 //! The bridge is kept in its free-interface modal coordinates q (Eq. 2, a
 //! diagonal block), each vehicle in physical coordinates. At every step the

@@ -1,4 +1,4 @@
-//! Newmark-β time integration (DESIGN §5): the integrator supplies the
+//! Newmark-β time integration (docs/DESIGN.md §5): the integrator supplies the
 //! coefficients, the history (predictor) terms and the corrector; the
 //! equations it integrates never know which scheme runs.
 
