@@ -2,6 +2,10 @@
 //! excitation of the reference case — four rail profiles per line over the
 //! run, a wind field at 26 points with two components over 612 s, hunting
 //! draws and one scaled ground motion — on one core.
+//!
+//! The `wind_*` cases generate one sample's wind field (26 points, both
+//! components) as a sweep does it: over the nightly grid's record (120 s
+//! stationary start + 12 s run) and over the paper's (600 s + 12 s).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -9,6 +13,7 @@ use std::time::Duration;
 
 use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
 use vbcv::excitation::seeding::SampleKey;
+use vbcv::excitation::wind::simulate_wind_field;
 use vbcv::input::load_case;
 
 fn bench_excitation(c: &mut Criterion) {
@@ -38,6 +43,25 @@ fn bench_excitation(c: &mut Criterion) {
             )
         })
     });
+    let params = case.wind.expect("wind");
+    for (name, pre_run) in [("wind_nightly_132s", 120.0), ("wind_paper_612s", 600.0)] {
+        let mut n = 0u64;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                n += 1;
+                let key = SampleKey {
+                    base_seed: 7,
+                    cell: 3,
+                    sample: n,
+                };
+                black_box(
+                    simulate_wind_field(&params, &g.wind_points, -pre_run, 12.0, &key)
+                        .expect("wind")
+                        .len(),
+                )
+            })
+        });
+    }
     group.finish();
 }
 
