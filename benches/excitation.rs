@@ -4,8 +4,10 @@
 //! draws and one scaled ground motion — on one core.
 //!
 //! The `wind_*` cases generate one sample's wind field (26 points, both
-//! components) as a sweep does it: over the nightly grid's record (120 s
-//! stationary start + 12 s run) and over the paper's (600 s + 12 s).
+//! components) over the nightly grid's record (120 s stationary start +
+//! 12 s run) and over the paper's (600 s + 12 s): `*_sweep` as a sweep does
+//! it (the spectral factorization shared by the cell's samples, built before
+//! the loop), the others from scratch.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -13,7 +15,7 @@ use std::time::Duration;
 
 use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
 use vbcv::excitation::seeding::SampleKey;
-use vbcv::excitation::wind::simulate_wind_field;
+use vbcv::excitation::wind::{WindSpectrum, simulate_wind_field};
 use vbcv::input::load_case;
 
 fn bench_excitation(c: &mut Criterion) {
@@ -44,9 +46,26 @@ fn bench_excitation(c: &mut Criterion) {
         })
     });
     let params = case.wind.expect("wind");
-    for (name, pre_run) in [("wind_nightly_132s", 120.0), ("wind_paper_612s", 600.0)] {
+    for (name, pre_run) in [("nightly_132s", 120.0), ("paper_612s", 600.0)] {
+        // As a sweep does it: the factorization built once per cell, here
+        // once before the loop; each iteration draws one sample.
+        let spectrum =
+            WindSpectrum::new(&params, &g.wind_points, -pre_run, 12.0).expect("spectrum");
         let mut n = 0u64;
-        group.bench_function(name, |b| {
+        group.bench_function(format!("wind_{name}_sweep"), |b| {
+            b.iter(|| {
+                n += 1;
+                let key = SampleKey {
+                    base_seed: 7,
+                    cell: 3,
+                    sample: n,
+                };
+                black_box(spectrum.simulate(-pre_run, 12.0, &key).expect("wind").len())
+            })
+        });
+        // From scratch (factorization included), as `vbcv run` does it.
+        let mut n = 0u64;
+        group.bench_function(format!("wind_{name}"), |b| {
             b.iter(|| {
                 n += 1;
                 let key = SampleKey {

@@ -512,7 +512,25 @@ impl RunInputs {
         setup: &RunSetup,
         key: crate::excitation::seeding::SampleKey,
     ) -> Result<Self> {
-        use crate::excitation::sample::{ExcitationGeometry, draw_excitations};
+        Self::draw_cached(
+            case,
+            bridge,
+            setup,
+            key,
+            &crate::excitation::wind::WindSpectrumCache::new(),
+        )
+    }
+
+    /// [`Self::draw`] with the wind's spectral factorization shared through
+    /// `wind_cache` (built once per distinct wind input; same values).
+    pub fn draw_cached(
+        case: &Case,
+        bridge: &PreparedBridge,
+        setup: &RunSetup,
+        key: crate::excitation::seeding::SampleKey,
+        wind_cache: &crate::excitation::wind::WindSpectrumCache,
+    ) -> Result<Self> {
+        use crate::excitation::sample::{ExcitationGeometry, draw_excitations_cached};
         if case.track.is_none()
             && case.wind.is_none()
             && case.seismic.is_none()
@@ -529,7 +547,7 @@ impl RunInputs {
         }
         let mut geometry = ExcitationGeometry::from_case(case)?;
         geometry.t_range = (0.0, setup.duration);
-        let sample = draw_excitations(case, &geometry, key)?;
+        let sample = draw_excitations_cached(case, &geometry, key, wind_cache)?;
         let wind = match (&sample.wind, &case.wind) {
             (Some(field), Some(params)) => {
                 Some(wind_loads(case, bridge, setup, field.clone(), *params))
@@ -760,14 +778,11 @@ impl crate::solver::coupled::TrackInput for RunInputs {
             x,
         )
     }
-    /// The wheelsets of one bogie (global indices 2b, 2b + 1) share the
-    /// leading wheelset's draw and each follows the same hunting path
-    /// z_h(x) (Eq. 4) at its own position: the bogie yaws through the path
-    /// instead of having its two wheelsets pushed apart by independent
-    /// phases, which the primary suspension would resist with forces no
-    /// real bogie sees.
+    /// The wheelsets of one bogie share the leading wheelset's draw
+    /// ([`crate::excitation::hunting::acting_draw`]) and each follows the
+    /// same hunting path z_h(x) (Eq. 4) at its own position.
     fn hunting(&self, wheelset: usize, x: f64) -> f64 {
-        let lead = wheelset - wheelset % 2;
+        let lead = crate::excitation::hunting::acting_draw(wheelset);
         self.sample
             .as_ref()
             .and_then(|s| s.hunting.get(lead))

@@ -630,7 +630,13 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
 type Structure = (Arc<PreparedBridge>, Arc<ModalBasis>, Arc<BridgeModal>);
 
 /// Run one sample of a cell; failures become a row with their status.
-fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row {
+fn run_sample(
+    cell: &Cell,
+    structure: &Structure,
+    wind: &crate::excitation::wind::WindSpectrumCache,
+    seed: u64,
+    sample: u64,
+) -> Row {
     let key = SampleKey {
         base_seed: seed,
         cell: cell.index,
@@ -640,7 +646,7 @@ fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row
     let nan = [f64::NAN; 10];
     let result = (|| -> Result<crate::run::RunResult> {
         let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
-        let inputs = RunInputs::draw(&cell.case, bridge, &setup, key)?;
+        let inputs = RunInputs::draw_cached(&cell.case, bridge, &setup, key, wind)?;
         execute(&cell.case, bridge, &setup, &inputs, false)
     })();
     match result {
@@ -736,6 +742,9 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
         let (basis, modal) = structural_setup(case, &bridge, RunOptions::default())?;
         structures.insert(key, (Arc::new(bridge), basis, modal));
     }
+    // Wind factorizations, one per distinct wind input (built by the first
+    // sample that needs one; the values do not depend on which).
+    let wind = crate::excitation::wind::WindSpectrumCache::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -779,7 +788,7 @@ pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> 
                     .map(|&(c, s)| {
                         let cell = &plan.cells[c];
                         let st = &structures[&structure_key(&cell.case)];
-                        let r = run_sample(cell, st, plan.seed, s);
+                        let r = run_sample(cell, st, &wind, plan.seed, s);
                         bar.inc(1);
                         r
                     })

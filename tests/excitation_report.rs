@@ -423,6 +423,7 @@ fn report_files_exist_and_read_back() {
         cols,
         [
             "wheelset",
+            "draw_wheelset",
             "amplitude_m",
             "phase_rad",
             "wavelength_m",
@@ -431,10 +432,28 @@ fn report_files_exist_and_read_back() {
         ]
     );
     assert_eq!(t.rows(), 8);
+    // Each row holds the draw that acts: a bogie's trailing wheelset
+    // (odd index) follows its leading one's, the one RunInputs applies.
     let amp = t.f64_column("amplitude_m").expect("a");
-    for (i, h) in s.hunting.iter().enumerate() {
-        assert_eq!(amp[i], h.amplitude);
+    let phase = t.f64_column("phase_rad").expect("p");
+    let length = t.f64_column("wavelength_m").expect("L");
+    let draw = match t.column("draw_wheelset") {
+        Some(vbcv::io::table::ColumnData::U64(v)) => v.clone(),
+        other => panic!("draw_wheelset: {other:?}"),
+    };
+    for i in 0..s.hunting.len() {
+        let lead = i - i % 2;
+        assert_eq!(draw[i], lead as u64);
+        let h = &s.hunting[lead];
+        assert_eq!(
+            (amp[i], phase[i], length[i]),
+            (h.amplitude, h.phase, h.wavelength)
+        );
     }
+    assert_ne!(
+        amp[1], s.hunting[1].amplitude,
+        "the trailing draw does not act"
+    );
 
     // Writing again over an existing report replaces it.
     let again = write_excitation_report(&case, &g, &s, &out).expect("again");

@@ -62,6 +62,19 @@ pub fn bogie_hunting_wavelength(
     l_w * (1.0 + r * r).sqrt()
 }
 
+/// The wheelset whose draw drives wheelset `wheelset` (global index over the
+/// container vehicles, four per vehicle, two per bogie, leading first): the
+/// two wheelsets of a bogie (indices 2b and 2b + 1) both follow the leading
+/// one's draw, each on the same path `z_h(x)` (Eq. 4) at its own position,
+/// so the bogie yaws through the path instead of having its wheelsets
+/// pushed apart by independent phases, which the primary suspension would
+/// resist with forces no real bogie sees. The trailing wheelset's own
+/// stream `Purpose::Hunting(2b + 1)` is still drawn (so that the streams
+/// keep their indices) but never acts.
+pub fn acting_draw(wheelset: usize) -> usize {
+    wheelset - wheelset % 2
+}
+
 /// Parameters of the wheelset hunting of Eq. (4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! One Monte Carlo sample of every excitation of a case (DESIGN §4).
+//! One Monte Carlo sample of every excitation of a case.
 //!
 //! [`draw_excitations`] turns a validated [`Case`], the [`ExcitationGeometry`]
 //! (where and when excitations are needed) and a [`SampleKey`] into an
@@ -53,7 +53,7 @@ use crate::excitation::track::{
     IrregularityParams, RailProfile, RailProfiles, TrackError, read_profile_csv,
     sample_analytic_profiles, simulate_rail_profiles,
 };
-use crate::excitation::wind::{WindError, WindField, WindPoint, simulate_wind_field};
+use crate::excitation::wind::{WindError, WindField, WindPoint, WindSpectrumCache};
 use crate::input::{
     BridgeSpec, Case, IrregularityKind, OnsetRule, RunningDirection, SeismicDirection,
     SeismicOnset, VehicleModel,
@@ -137,11 +137,11 @@ impl ExcitationGeometry {
     ///   the last, over all vehicles, clipped to `t_range` (`t_range` itself
     ///   when no wheel is ever on the span);
     /// * `wind_points` (only with `[case.wind]`): `n + 1` deck points at
-    ///   `x = i L / n`, `n` the smallest even number `≥ L / 1.5 m`
+    ///   `x = i L / n`, `n` the smallest even number `≥ L / 2.7 m`
     ///   ([`WIND_POINT_SPACING`]; even, so that one point is at mid-span), at
     ///   the deck height, followed by `n + 1` points at the vehicle height at
-    ///   the same x (for the default 32.4 m span: 23 + 23 points, 1.473 m
-    ///   apart);
+    ///   the same x (for the default 32.4 m span: 13 + 13 points, 2.7 m
+    ///   apart, one per truss panel);
     /// * `wheelsets`: four per container vehicle
     ///   ([`Self::wheelset_from_params`]).
     pub fn from_case(case: &Case) -> Result<Self, VbcvError> {
@@ -279,9 +279,11 @@ pub struct ExcitationSample {
     /// (zeros for `irregularity = "none"`) plus `profile_csv` when given;
     /// zeros (a smooth track) without `[case.track]`.
     pub rails: Vec<RailProfiles>,
-    /// Hunting per wheelset of [`ExcitationGeometry::wheelsets`] (amplitude 0
-    /// when `case.hunting.enabled = false`; phase and wavelength are still
-    /// drawn).
+    /// Hunting draw per wheelset of [`ExcitationGeometry::wheelsets`]
+    /// (amplitude 0 when `case.hunting.enabled = false`; phase and
+    /// wavelength are still drawn). Only the draws of each bogie's leading
+    /// wheelset act: the trailing one follows it
+    /// ([`crate::excitation::hunting::acting_draw`]).
     pub hunting: Vec<HuntingDraw>,
     /// The wind field over `[t_range.0 − pre_run, t_range.1]` at
     /// [`ExcitationGeometry::wind_points`]; `None` without `[case.wind]`.
@@ -334,6 +336,19 @@ pub fn draw_excitations(
     geometry: &ExcitationGeometry,
     key: SampleKey,
 ) -> Result<ExcitationSample, VbcvError> {
+    draw_excitations_cached(case, geometry, key, &WindSpectrumCache::new())
+}
+
+/// [`draw_excitations`] with the wind's spectral factorization taken from
+/// (or, on first use, put into) `wind_cache`, so that the samples of a
+/// sweep build it once per distinct wind input instead of once each. The
+/// sample is bit-identical to [`draw_excitations`]'s.
+pub fn draw_excitations_cached(
+    case: &Case,
+    geometry: &ExcitationGeometry,
+    key: SampleKey,
+    wind_cache: &WindSpectrumCache,
+) -> Result<ExcitationSample, VbcvError> {
     let invalid = |key: &str, value: String, reason: String| VbcvError::Invalid {
         file: case.source.clone(),
         key: key.to_string(),
@@ -369,9 +384,11 @@ pub fn draw_excitations(
     let wind = match &case.wind {
         Some(params) => {
             let (t0, t1) = geometry.t_range;
-            let field =
-                simulate_wind_field(params, &geometry.wind_points, t0 - params.pre_run, t1, &key)
-                    .map_err(|e| wind_error(case, geometry, e))?;
+            let t_start = t0 - params.pre_run;
+            let field = wind_cache
+                .get(params, &geometry.wind_points, t_start, t1)
+                .and_then(|spectrum| spectrum.simulate(t_start, t1, &key))
+                .map_err(|e| wind_error(case, geometry, e))?;
             Some(field)
         }
         None => None,

@@ -967,17 +967,30 @@ impl WindSpectrum {
         let rows = np.div_ceil(2);
         let mut spectra = vec![Complex64::new(0.0, 0.0); rows * l];
         let mut e = vec![Complex64::new(0.0, 0.0); np];
+        let (mut e_re, mut e_im) = (vec![0.0; np], vec![0.0; np]);
         let mut acc = vec![Complex64::new(0.0, 0.0); kk];
         for (lc, amp) in factor.amp.chunks_exact(tri).enumerate() {
-            for (em, &phi) in e.iter_mut().zip(&phases[lc * np..(lc + 1) * np]) {
+            for (m, &phi) in phases[lc * np..(lc + 1) * np].iter().enumerate() {
                 let (s, c) = phi.sin_cos();
-                *em = Complex64::new(0.5 * c, 0.5 * s);
+                e[m] = Complex64::new(0.5 * c, 0.5 * s);
+                e_re[m] = 0.5 * c;
+                e_im[m] = 0.5 * s;
             }
             for j in 0..np {
-                acc.fill(Complex64::new(0.0, 0.0));
                 let row_a = &amp[j * (j + 1) / 2..j * (j + 1) / 2 + j + 1];
-                for (m, (&a, em)) in row_a.iter().zip(&e).enumerate() {
-                    acc[m % kk] += em * a;
+                if kk == 1 {
+                    // One sub-frequency: two real dot products.
+                    acc[0] = Complex64::new(dot(row_a, &e_re[..=j]), dot(row_a, &e_im[..=j]));
+                } else {
+                    acc.fill(Complex64::new(0.0, 0.0));
+                    let mut r = 0;
+                    for (&a, em) in row_a.iter().zip(&e) {
+                        acc[r] += em * a;
+                        r += 1;
+                        if r == kk {
+                            r = 0;
+                        }
+                    }
                 }
                 let row = &mut spectra[(j / 2) * l..(j / 2 + 1) * l];
                 for (r, &c) in acc.iter().enumerate().take((j + 1).min(kk)) {
@@ -1550,8 +1563,11 @@ mod tests {
         let samples = 200;
         // ratios[decade][component] per sample.
         let mut ratios = vec![[Vec::new(), Vec::new()]; decades.len()];
+        let spectrum = WindSpectrum::new(&p, &pts, t0, t1).unwrap();
         for s in 0..samples {
-            let f = simulate_wind_field(&p, &pts, t0, t1, &SampleKey::single(21, s)).unwrap();
+            let f = spectrum
+                .simulate(t0, t1, &SampleKey::single(21, s))
+                .unwrap();
             let mut acc = [vec![0.0; seg / 2 + 1], vec![0.0; seg / 2 + 1]];
             for j in 0..deck {
                 for (c, series) in [&f.lateral[j], &f.vertical[j]].into_iter().enumerate() {
@@ -1578,6 +1594,17 @@ mod tests {
                 let mean = r.iter().sum::<f64>() / n;
                 let se = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
                 println!("{name} {a}-{b} Hz: estimate / target = {mean:.4} ± {se:.4}");
+                // Measured (200 samples): lowest decade 1.010 ± 0.006
+                // (lateral), 0.992 ± 0.005 (vertical); 0.1–1 Hz
+                // 1.003 ± 0.002, 1.000 ± 0.001; 1–10 Hz 0.9993 ± 0.0003,
+                // 0.9997 ± 0.0002. With each cell's power at its left edge
+                // the lateral read 0.911 ± 0.009, 0.978 ± 0.004 and
+                // 0.9982 ± 0.0003 (vertical 0.985, 0.989, 0.9985).
+                let tol = [0.03, 0.01, 0.0015][d];
+                assert!(
+                    (mean - 1.0).abs() < tol,
+                    "{name} {a}-{b} Hz: {mean} ± {se} (tolerance {tol})"
+                );
             }
         }
     }
@@ -1623,12 +1650,12 @@ mod tests {
     #[test]
     fn fitted_coherence_decay_matches_davenport() {
         // The 26 points of a sweep; every pair of the 13 deck points, pooled
-        // by separation (2.7 k m, k = 1…12); 48 samples of 612 s in 8 groups
-        // of 6. Per group, the Welch cross- and auto-spectra (2048-sample
+        // by separation (2.7 k m, k = 1…12); 192 samples of 612 s in 16
+        // groups of 12. Per group, the Welch cross- and auto-spectra (2048-sample
         // segments) summed over its samples and pairs give the co-coherence
         // at each bin where the target is above 0.1 (from 0.0195 Hz); the
         // decay constant is fitted to all separations at once (fit_decay).
-        // The spread of the 8 group fits gives the standard error of their
+        // The spread of the 16 group fits gives the standard error of their
         // mean.
         let p = WindParams::default();
         let pts = sweep_points(&p);
@@ -1640,7 +1667,8 @@ mod tests {
         let us = p.shear_velocity();
         let h = p.deck_height;
         let df = 1.0 / (seg as f64 * p.dt);
-        let (groups, per_group) = (8, 6);
+        let (groups, per_group) = (16, 12);
+        let spectrum = WindSpectrum::new(&p, &pts, t0, t1).unwrap();
         for comp in 0..2 {
             let (decay, psd): (f64, Box<dyn Fn(f64) -> f64>) = if comp == 0 {
                 (
@@ -1661,7 +1689,7 @@ mod tests {
                 let mut sums = vec![(vec![0.0; nf], vec![0.0; nf], vec![0.0; nf]); deck];
                 for s in 0..per_group {
                     let key = SampleKey::single(31, (g * per_group + s) as u64);
-                    let f = simulate_wind_field(&p, &pts, t0, t1, &key).unwrap();
+                    let f = spectrum.simulate(t0, t1, &key).unwrap();
                     let series = if comp == 0 { &f.lateral } else { &f.vertical };
                     for i in 0..deck {
                         for j in i + 1..deck {
@@ -1695,6 +1723,13 @@ mod tests {
             println!(
                 "{}: fitted decay {mean:.3} ± {se:.3} (target {decay}); groups {fitted:.2?}",
                 if comp == 0 { "lateral" } else { "vertical" }
+            );
+            // A 1.5 % tolerance, about 3 standard errors; with each cell's
+            // power at its left edge and the coherence at the cell centre
+            // the fits read 10.22 ± 0.08 and 8.16 ± 0.05 (48 samples).
+            assert!(
+                (mean / decay - 1.0).abs() < 0.015,
+                "fitted decay {mean} ± {se} vs {decay}"
             );
         }
     }
@@ -1829,7 +1864,9 @@ mod tests {
                 let ew = variance(&f.lateral[j]) / var_w - 1.0;
                 let ev = variance(&f.vertical[j]) / var_v - 1.0;
                 worst_a = worst_a.max(ew.abs()).max(ev.abs());
-                assert!(ew.abs() < 0.05 && ev.abs() < 0.05, "point {j}: {ew} {ev}");
+                // Measured worst 0.2 % (second order in Δn: the coherence
+                // factor is sampled line by line).
+                assert!(ew.abs() < 0.01 && ev.abs() < 0.01, "point {j}: {ew} {ev}");
             }
         }
         println!(

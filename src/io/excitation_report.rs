@@ -15,7 +15,7 @@
 //! | `wind_coherence.svg` | estimated co-coherence of mid-span and two other deck points against Davenport's `exp(−C n Δ / Ū)` |
 //! | `ground_motion.parquet` | `t_run_s`, `t_record_s`, `acceleration_m_s2`, `acceleration_g` of the scaled record |
 //! | `ground_motion.svg` | the scaled record against run time with ±PGA, the run window and the on-span window |
-//! | `hunting.parquet` | `wheelset`, `amplitude_m`, `phase_rad`, `wavelength_m`, `klingel_wavelength_m`, `bogie_wavelength_m` |
+//! | `hunting.parquet` | `wheelset`, `draw_wheelset` (the wheelset whose draw acts on it: its bogie's leading one), then the acting `amplitude_m`, `phase_rad`, `wavelength_m`, and `klingel_wavelength_m`, `bogie_wavelength_m` |
 //!
 //! Files are left out when the case lacks the excitation (no `[case.track]`,
 //! no wind, no earthquake, hunting disabled or no container vehicle), and a
@@ -28,6 +28,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::VbcvError;
+use crate::excitation::hunting::{HuntingDraw, acting_draw};
 use crate::excitation::psd::{Spectrum, welch, welch_cross};
 use crate::excitation::sample::{ExcitationGeometry, ExcitationSample, ScaledGroundMotion};
 use crate::excitation::seeding::SampleKey;
@@ -1218,23 +1219,38 @@ fn hunting_table(
     sample: &ExcitationSample,
 ) -> Result<Table, VbcvError> {
     let name = "hunting.parquet";
+    // Each wheelset's row holds the draw that acts on it: the trailing
+    // wheelset of a bogie follows the leading one's (acting_draw), so the
+    // trailing wheelset's own draw, which never acts, is not written.
+    let n = sample.hunting.len();
+    let lead: Vec<usize> = (0..n).map(acting_draw).collect();
+    let acting: Vec<HuntingDraw> = lead
+        .iter()
+        .map(|&k| sample.hunting.get(k).copied())
+        .collect::<Option<_>>()
+        .ok_or_else(|| {
+            VbcvError::Output(format!(
+                "{name}: {n} hunting draws do not make whole bogies (two wheelsets each)"
+            ))
+        })?;
     let mut t = Table::new();
-    let cols: [(&str, ColumnData); 6] = [
+    let cols: [(&str, ColumnData); 7] = [
+        ("wheelset", ColumnData::U64((0..n as u64).collect())),
         (
-            "wheelset",
-            ColumnData::U64((0..sample.hunting.len() as u64).collect()),
+            "draw_wheelset",
+            ColumnData::U64(lead.iter().map(|&k| k as u64).collect()),
         ),
         (
             "amplitude_m",
-            ColumnData::F64(sample.hunting.iter().map(|h| h.amplitude).collect()),
+            ColumnData::F64(acting.iter().map(|h| h.amplitude).collect()),
         ),
         (
             "phase_rad",
-            ColumnData::F64(sample.hunting.iter().map(|h| h.phase).collect()),
+            ColumnData::F64(acting.iter().map(|h| h.phase).collect()),
         ),
         (
             "wavelength_m",
-            ColumnData::F64(sample.hunting.iter().map(|h| h.wavelength).collect()),
+            ColumnData::F64(acting.iter().map(|h| h.wavelength).collect()),
         ),
         (
             "klingel_wavelength_m",
