@@ -1272,9 +1272,9 @@ impl WindSpectrumCache {
 /// sub-frequencies (column m on `r_m`), which leaves the ensemble
 /// cross-spectral matrix unchanged (each column's lines have their own
 /// phases) and only gives up the per-period ergodicity that a record
-/// shorter than Deodatis' period `N_p / Δn` never sees. This makes the
-/// FFTs of a sweep's 132 s record 13 times shorter than Deodatis' 2600 s
-/// period at 26 points.
+/// shorter than Deodatis' period `N_p / Δn` never sees. For the nightly
+/// sweep's 132 s record at 26 points this is a period of 145.8 s (L = 2916)
+/// instead of Deodatis' 2624 s (L = 52 488).
 ///
 /// Evaluation: the frequencies are the multiples `k / (L dt)` with
 /// `k = (l − 1) K + r_m`, so each point's series is the real part of one
@@ -1724,11 +1724,12 @@ mod tests {
                 "{}: fitted decay {mean:.3} ± {se:.3} (target {decay}); groups {fitted:.2?}",
                 if comp == 0 { "lateral" } else { "vertical" }
             );
-            // A 1.5 % tolerance, about 3 standard errors; with each cell's
-            // power at its left edge and the coherence at the cell centre
-            // the fits read 10.22 ± 0.08 and 8.16 ± 0.05 (48 samples).
+            // Measured 9.986 ± 0.025 and 7.991 ± 0.020: a 1 % tolerance,
+            // about 4 standard errors; with each cell's power at its left
+            // edge and the coherence at the cell centre the fits read
+            // 10.22 ± 0.08 and 8.16 ± 0.05 (48 samples).
             assert!(
-                (mean / decay - 1.0).abs() < 0.015,
+                (mean / decay - 1.0).abs() < 0.01,
                 "fitted decay {mean} ± {se} vs {decay}"
             );
         }
@@ -1968,6 +1969,45 @@ mod tests {
             }
         }
         println!("worst co-coherence difference {worst:.3}");
+    }
+
+    #[test]
+    fn cached_factorization_gives_the_same_bits() {
+        // The sweep path (one factorization shared through the cache) and
+        // the from-scratch path give bit-identical samples; windows on the
+        // same grid share one entry, another grid gets its own.
+        let p = WindParams::default();
+        let pts = sweep_points(&p);
+        let cache = WindSpectrumCache::new();
+        let bits = |f: &WindField| -> Vec<u64> {
+            f.lateral
+                .iter()
+                .chain(&f.vertical)
+                .flatten()
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        for (s, t_end) in [(0u64, 12.0), (1, 12.0), (2, 11.0)] {
+            let key = SampleKey::single(4, s);
+            let fresh = simulate_wind_field(&p, &pts, -120.0, t_end, &key).unwrap();
+            let spectrum = cache.get(&p, &pts, -120.0, t_end).unwrap();
+            assert!(spectrum.fits(&p, &pts, -120.0, t_end));
+            let cached = spectrum.simulate(-120.0, t_end, &key).unwrap();
+            assert_eq!(bits(&fresh), bits(&cached));
+            assert_eq!(fresh.len(), cached.len());
+        }
+        // 2641 and 2621 samples: both on L = 2916 = 2²·3⁶, one entry.
+        assert_eq!(cache.len(), 1);
+        let spectrum = cache.get(&p, &pts, -600.0, 12.0).unwrap();
+        assert_eq!(cache.len(), 2);
+        assert!(!spectrum.fits(&p, &pts, -120.0, 12.0));
+        // A window on another grid is still simulated right.
+        let key = SampleKey::single(4, 0);
+        let other = spectrum.simulate(-120.0, 12.0, &key).unwrap();
+        let fresh = simulate_wind_field(&p, &pts, -120.0, 12.0, &key).unwrap();
+        assert_eq!(bits(&other), bits(&fresh));
+        // The period is as long as the record needs, never shorter.
+        assert!(fresh.period >= 132.0 && fresh.period < 1.4 * 132.0);
     }
 
     #[test]
