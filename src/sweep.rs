@@ -897,7 +897,13 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
 }
 
 /// Run one sample of a cell; failures become a row with their status.
-fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row {
+fn run_sample(
+    cell: &Cell,
+    structure: &Structure,
+    wind: &crate::excitation::wind::WindSpectrumCache,
+    seed: u64,
+    sample: u64,
+) -> Row {
     let key = SampleKey {
         base_seed: seed,
         cell: cell.index,
@@ -907,7 +913,7 @@ fn run_sample(cell: &Cell, structure: &Structure, seed: u64, sample: u64) -> Row
     let nan = [f64::NAN; N_INDICATORS];
     let result = (|| -> Result<crate::run::RunResult> {
         let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
-        let inputs = RunInputs::draw(&cell.case, bridge, &setup, key)?;
+        let inputs = RunInputs::draw_cached(&cell.case, bridge, &setup, key, wind)?;
         execute(&cell.case, bridge, &setup, &inputs, false)
     })();
     match result {
@@ -1568,6 +1574,9 @@ pub fn run_prepared(
         let g = si as u64 + k * sn as u64;
         ((g / plan.samples) as usize, g % plan.samples)
     };
+    // Wind factorizations, one per distinct wind input (built by the first
+    // sample that needs one; the values do not depend on which).
+    let wind = crate::excitation::wind::WindSpectrumCache::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -1614,7 +1623,7 @@ pub fn run_prepared(
                         let (c, s) = item(k);
                         let cell = &plan.cells[c];
                         let st = &prepared.structures[&structure_key(&cell.case)];
-                        let r = run_sample(cell, st, plan.seed, s);
+                        let r = run_sample(cell, st, &wind, plan.seed, s);
                         bar.inc(1);
                         r
                     })
