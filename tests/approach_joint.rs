@@ -10,9 +10,8 @@ mod support;
 use support::references as refs;
 use vbcv::input::case_from_str;
 use vbcv::prepare::prepare_bridge;
-use vbcv::response::HistoryRecorder;
-use vbcv::run::{RunOptions, setup_run, simulate};
-use vbcv::solver::coupled::{Calm, RunStatus, SmoothTrack};
+use vbcv::run::{RunOptions, setup_run};
+use vbcv::solver::coupled::RunStatus;
 
 const L: f64 = 25.0;
 const EI: f64 = 8.535e10;
@@ -48,14 +47,9 @@ fn moving_force(alpha: f64, start: f64, force: f64) -> (f64, Vec<(f64, f64)>) {
     );
     let case = case_from_str(&toml, "t.toml").expect("valid case");
     assert_eq!(case.solver.approach_transition_m, 3.0, "the default joint");
-    let bridge = prepare_bridge(&case.bridge).expect("bridge");
-    let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
-    let mut rec = HistoryRecorder::default();
-    let status = simulate(&bridge, &setup, 1, &SmoothTrack, &Calm, None, &mut rec);
-    assert_eq!(status, RunStatus::Ok);
     (
         v,
-        rec.steps
+        support::cases::smooth_history(&toml, true)
             .iter()
             .map(|s| (s.t, -s.midspan_vert_disp[0]))
             .collect(),

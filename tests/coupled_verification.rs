@@ -38,20 +38,7 @@ fn beam_toml(xi: f64, vehicle: &str, solver: &str) -> String {
 /// Run a case and return (t, mid-span deflection downward, body
 /// acceleration downward).
 fn run(toml: &str, residual: bool) -> Vec<(f64, f64, f64)> {
-    let case = case_from_str(toml, "t.toml").expect("valid case");
-    let bridge = prepare_bridge(&case.bridge).expect("bridge");
-    let setup = setup_run(
-        &case,
-        &bridge,
-        RunOptions {
-            residual_flexibility: residual,
-        },
-    )
-    .expect("setup");
-    let mut rec = HistoryRecorder::default();
-    let status = simulate(&bridge, &setup, 1, &SmoothTrack, &Calm, None, &mut rec);
-    assert_eq!(status, RunStatus::Ok);
-    rec.steps
+    support::cases::smooth_history(toml, residual)
         .iter()
         .map(|s| {
             (

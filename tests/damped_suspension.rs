@@ -21,11 +21,6 @@
 mod support;
 
 use support::references as refs;
-use vbcv::input::case_from_str;
-use vbcv::prepare::prepare_bridge;
-use vbcv::response::HistoryRecorder;
-use vbcv::run::{RunOptions, setup_run, simulate};
-use vbcv::solver::coupled::{Calm, RunStatus, SmoothTrack};
 
 const L: f64 = 25.0;
 const EI: f64 = 8.535e10;
@@ -57,20 +52,7 @@ fn run(dt: f64, modes: usize, c: f64, speed: f64, residual: bool) -> Vec<(f64, f
         modes = {modes}
         "#
     );
-    let case = case_from_str(&toml, "t.toml").expect("valid case");
-    let bridge = prepare_bridge(&case.bridge).expect("bridge");
-    let setup = setup_run(
-        &case,
-        &bridge,
-        RunOptions {
-            residual_flexibility: residual,
-        },
-    )
-    .expect("setup");
-    let mut rec = HistoryRecorder::default();
-    let status = simulate(&bridge, &setup, 1, &SmoothTrack, &Calm, None, &mut rec);
-    assert_eq!(status, RunStatus::Ok);
-    rec.steps
+    support::cases::smooth_history(&toml, residual)
         .iter()
         .map(|s| (s.t, -s.midspan_vert_disp[0], -s.body_vert_acc[0]))
         .collect()

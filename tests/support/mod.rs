@@ -1,4 +1,6 @@
-//! Shared by the integration tests: independent reference solutions, and
-//! the paper-findings cases.
+//! Shared by the integration tests: independent reference solutions,
+//! single-case runs, and the paper-findings cases.
+#![allow(dead_code)]
+pub mod cases;
 pub mod findings;
 pub mod references;
