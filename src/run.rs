@@ -173,6 +173,10 @@ pub fn setup_run_shared(
         ));
     }
     let span = bridge.model.span;
+    let approach = crate::solver::coupled::ApproachJoint {
+        transition: s.approach_transition_m,
+        rail_bending: s.rail_bending_m(&case.bridge),
+    };
     let mut vehicles = Vec::new();
     let mut hunting_next = 0usize;
     let mut t_last: f64 = 0.0;
@@ -248,7 +252,7 @@ pub fn setup_run_shared(
         // A wheelset that starts on the deck or within the joint's reach
         // starts from the static state while it moves: its first moments
         // are a start-up transient, not the crossing (docs/DESIGN.md §5).
-        let reach = s.approach_transition_m.max(s.rail_bending_m(&case.bridge));
+        let reach = approach.reach();
         if v.speed > 0.0
             && v.stop_position.is_none()
             && let Some(x) = offs
@@ -321,10 +325,7 @@ pub fn setup_run_shared(
         steps,
         duration,
         warnings,
-        approach: crate::solver::coupled::ApproachJoint {
-            transition: s.approach_transition_m,
-            rail_bending: s.rail_bending_m(&case.bridge),
-        },
+        approach,
     })
 }
 

@@ -63,6 +63,10 @@ pub struct Limits {
     pub geometric_derailment_utilisation: f64,
 }
 
+/// The limit of `geometric_derailment_utilisation`: both wheel–rail
+/// limits reached at once (fixed, not overridable).
+pub const GEOMETRIC_DERAILMENT_LIMIT: f64 = 1.0;
+
 /// Number of indicators.
 pub const N_INDICATORS: usize = 11;
 
@@ -123,7 +127,7 @@ impl Limits {
             )?,
             derailment_coefficient: pick("derailment_coefficient", o.derailment_coefficient, 0.8)?,
             wheel_load_reduction: pick("wheel_load_reduction", o.wheel_load_reduction, 0.6)?,
-            geometric_derailment_utilisation: 1.0,
+            geometric_derailment_utilisation: GEOMETRIC_DERAILMENT_LIMIT,
         })
     }
 

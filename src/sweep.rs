@@ -1321,7 +1321,7 @@ fn limits_from_json(l: &serde_json::Value, path: &Path, at: &str) -> Result<Limi
         derailment_coefficient: get("derailment_coefficient")?,
         wheel_load_reduction: get("wheel_load_reduction")?,
         // Fixed: set by the two wheel–rail displacement limits.
-        geometric_derailment_utilisation: 1.0,
+        geometric_derailment_utilisation: crate::safety::GEOMETRIC_DERAILMENT_LIMIT,
     })
 }
 
