@@ -1484,15 +1484,17 @@ mod tests {
 
     #[test]
     fn pyarrow_reads_our_file() {
+        // Required, not optional: a missing pyarrow fails the test (the
+        // README's test command installs it).
         let ok = Command::new("python3")
             .args(["-c", "import pyarrow"])
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false);
-        if !ok {
-            println!("note: pyarrow not available, skipping pyarrow_reads_our_file");
-            return;
-        }
+        assert!(
+            ok,
+            "pyarrow is required by this test: python3 -m pip install pyarrow"
+        );
         let d = TestDir::new("pyarrow");
         let p = d.path("py.parquet");
         let mut t = Table::new();

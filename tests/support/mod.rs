@@ -2,5 +2,7 @@
 //! single-case runs, and the paper-findings cases.
 #![allow(dead_code)]
 pub mod cases;
+pub mod cli;
 pub mod findings;
+pub mod folders;
 pub mod references;

@@ -5,9 +5,7 @@
 //! adaptive Runge–Kutta reference, and against the kinematic contact in
 //! the stiff limit.
 
-mod support;
-
-use support::references as refs;
+use crate::support::references as refs;
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::input::case_from_str;
 use vbcv::prepare::prepare_bridge;

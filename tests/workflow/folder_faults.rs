@@ -3,14 +3,12 @@
 //! two writers on one folder, a stale lock. After each fault the folder
 //! holds either the old complete set or the new complete set, never a mix.
 
-#[path = "support/folders.rs"]
-mod folders;
-
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use folders::{FAST_GRID, arg, assert_complete_set, bin, scratch, snapshot, vbcv, write};
+use crate::support::cli::{bin, scratch, vbcv};
+use crate::support::folders::{FAST_GRID, arg, assert_complete_set, snapshot, write};
 
 /// The new grid: slower (more samples, a finer step), so that a kill finds
 /// it at work.
@@ -51,7 +49,7 @@ fn parts(dir: &Path) -> usize {
 fn result_files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     snapshot(dir)
         .into_iter()
-        .filter(|(k, _)| folders::is_result_file(k))
+        .filter(|(k, _)| crate::support::folders::is_result_file(k))
         .collect()
 }
 
@@ -103,7 +101,7 @@ fn a_killed_writer_leaves_the_old_or_the_new_set_and_resume_completes_it() {
         let status = child.wait().expect("wait");
         // Old set or new set, each complete.
         let state = if out.join("manifest.json").exists() {
-            let h = folders::assert_set(&out)["results_hash"]
+            let h = crate::support::folders::assert_set(&out)["results_hash"]
                 .as_str()
                 .expect("hash")
                 .to_string();

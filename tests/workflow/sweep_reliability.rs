@@ -2,18 +2,12 @@
 //! SIGKILL, a forced divergence recorded as a row, unwritable outputs, and
 //! an independent Parquet reader.
 
+use crate::support::cli::scratch;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use vbcv::io::table::read_parquet;
 use vbcv::sweep::{SweepOptions, merge, plan_sweep, run_sweep};
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vbcv-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
 
 const GRID: &str = r#"
 [sweep]
@@ -65,7 +59,7 @@ fn hash(dir: &Path) -> u64 {
 
 #[test]
 fn thread_count_and_sharding_do_not_change_the_results() {
-    let d = scratch("threads");
+    let d = scratch("sweep", "threads");
     let plan = plan_sweep(&grid_file(&d, GRID)).expect("plan");
     assert_eq!(plan.cells.len(), 4);
     run_sweep(&plan, &opts(&d.join("t1"), 1, (0, 1))).expect("1 thread");
@@ -99,7 +93,7 @@ fn thread_count_and_sharding_do_not_change_the_results() {
 
 #[test]
 fn a_killed_sweep_resumes_without_losing_or_repeating_samples() {
-    let d = scratch("resume");
+    let d = scratch("sweep", "resume");
     let text = GRID
         .replace("samples = 3", "samples = 12")
         .replace("batch = 2", "batch = 1");
@@ -163,7 +157,7 @@ fn a_killed_sweep_resumes_without_losing_or_repeating_samples() {
 
 #[test]
 fn a_diverging_sample_is_a_row_and_the_sweep_completes() {
-    let d = scratch("diverge");
+    let d = scratch("sweep", "diverge");
     let text = r#"
 [sweep]
 samples = 2
@@ -207,7 +201,7 @@ modes = 4
 
 #[test]
 fn an_unwritable_output_fails_cleanly_and_earlier_results_stay() {
-    let d = scratch("unwritable");
+    let d = scratch("sweep", "unwritable");
     let grid = grid_file(&d, GRID);
     let good = d.join("good");
     run_sweep(&plan_sweep(&grid).expect("plan"), &opts(&good, 2, (0, 1))).expect("first");
@@ -254,16 +248,18 @@ fn an_unwritable_output_fails_cleanly_and_earlier_results_stay() {
 
 #[test]
 fn an_independent_reader_sees_the_documented_schema() {
+    // The independent reader is required, not optional: a missing pyarrow
+    // fails the test (the README's test command installs it).
     let ok = Command::new("python3")
         .args(["-c", "import pyarrow"])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
-    if !ok {
-        println!("note: pyarrow not available; independent Parquet check skipped");
-        return;
-    }
-    let d = scratch("pyarrow");
+    assert!(
+        ok,
+        "pyarrow is required by this test: python3 -m pip install pyarrow"
+    );
+    let d = scratch("sweep", "pyarrow");
     let out = d.join("out");
     run_sweep(
         &plan_sweep(&grid_file(&d, GRID)).expect("plan"),

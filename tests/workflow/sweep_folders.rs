@@ -4,12 +4,10 @@
 //! `seismic.*` axes, array axis values, the dt warning, and limits judged
 //! by each cell's own span.
 
-#[path = "support/folders.rs"]
-mod folders;
-
 use std::path::Path;
 
-use folders::{FAST_GRID, arg, assert_complete_set, scratch, vbcv, write};
+use crate::support::cli::{scratch, vbcv};
+use crate::support::folders::{FAST_GRID, arg, assert_complete_set, write};
 use vbcv::io::table::{ColumnData, read_parquet};
 
 /// Speed × wind over a beam, one force so large that its slice diverges.

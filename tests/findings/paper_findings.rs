@@ -3,9 +3,7 @@
 //! mainly raises the lateral response, and the lateral response grows with
 //! the mean wind speed and with the PGA.
 
-mod support;
-
-use support::findings::{double_running_case, mean_envelope, quake, wind};
+use crate::support::findings::{double_running_case, mean_envelope, quake, wind};
 use vbcv::response::Envelope;
 
 /// The default-support case at 8 m/s.

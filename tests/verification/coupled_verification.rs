@@ -3,9 +3,7 @@
 //! reference integrated by adaptive Runge–Kutta, Newmark against exact SDOF
 //! responses, statics and convergence.
 
-mod support;
-
-use support::references as refs;
+use crate::support::references as refs;
 use vbcv::input::case_from_str;
 use vbcv::prepare::prepare_bridge;
 use vbcv::response::HistoryRecorder;
@@ -38,7 +36,7 @@ fn beam_toml(xi: f64, vehicle: &str, solver: &str) -> String {
 /// Run a case and return (t, mid-span deflection downward, body
 /// acceleration downward).
 fn run(toml: &str, residual: bool) -> Vec<(f64, f64, f64)> {
-    support::cases::smooth_history(toml, residual)
+    crate::support::cases::smooth_history(toml, residual)
         .iter()
         .map(|s| {
             (

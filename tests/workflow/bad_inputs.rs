@@ -3,13 +3,11 @@
 //! exit code 2; a message that names the file, the key and the value; no
 //! output folder created; an earlier result in the folder left as it was.
 
-#[path = "support/folders.rs"]
-mod folders;
-
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use folders::{FAST_GRID, arg, assert_complete_set, scratch, snapshot, vbcv, write};
+use crate::support::cli::{scratch, vbcv};
+use crate::support::folders::{FAST_GRID, arg, assert_complete_set, snapshot, write};
 
 /// Earlier results of the fast grid (unsharded and its two shards), made
 /// once and copied into each case's folder.

@@ -15,7 +15,8 @@
 //! These tests take about 20 s in release mode on a 2-core machine (the
 //! dense act-truss reference, 1152 DOFs, and its 2000 Hz window dominate).
 
-use std::path::{Path, PathBuf};
+use crate::support::cli::scratch;
+use std::path::Path;
 
 use faer::sparse::SparseColMat;
 use vbcv::input::load_case;
@@ -70,16 +71,9 @@ fn w2(hz: f64) -> f64 {
     (2.0 * std::f64::consts::PI * hz).powi(2)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vbcv-eigwin-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
 /// The verification beam of `grids/beam.toml` with 40 elements.
 fn beam40() -> PreparedBridge {
-    let dir = scratch("beam40");
+    let dir = scratch("eigwin", "beam40");
     let file = dir.join("beam40.toml");
     std::fs::write(
         &file,

@@ -18,9 +18,7 @@
 //!   order only once dt ≤ T/20; what looked like first-order convergence
 //!   is this pre-asymptotic range.
 
-mod support;
-
-use support::references as refs;
+use crate::support::references as refs;
 
 const L: f64 = 25.0;
 const EI: f64 = 8.535e10;
@@ -52,7 +50,7 @@ fn run(dt: f64, modes: usize, c: f64, speed: f64, residual: bool) -> Vec<(f64, f
         modes = {modes}
         "#
     );
-    support::cases::smooth_history(&toml, residual)
+    crate::support::cases::smooth_history(&toml, residual)
         .iter()
         .map(|s| (s.t, -s.midspan_vert_disp[0], -s.body_vert_acc[0]))
         .collect()

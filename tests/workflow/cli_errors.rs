@@ -1,39 +1,15 @@
 //! Bad input: each case gives a clear error naming the file, the key and the
 //! value, exits with code 2 and writes nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn scratch(name: &str) -> PathBuf {
-    // Unique per call: tests run in parallel threads of one process, and
-    // two of them may pick the same name.
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("vbcv-cli-{}-{n}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
-/// Run `vbcv ARGS` and return (exit code, stdout, stderr).
-fn vbcv(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
-        .args(args)
-        .output()
-        .expect("runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use crate::support::cli::{scratch, vbcv, vbcv_env};
+use std::path::Path;
 
 /// Write `text` as `case.toml` in a fresh directory, run `export-model`
 /// with an output path there, and check the exit code, that the message
 /// names the file and contains every `expect`ed fragment, and that nothing
 /// was written.
 fn refused(name: &str, text: &str, expect: &[&str]) -> String {
-    let dir = scratch(name);
+    let dir = scratch("cli", name);
     let file = dir.join("case.toml");
     std::fs::write(&file, text).expect("write input");
     let out = dir.join("model.json");
@@ -193,7 +169,7 @@ fn mechanism_names_the_free_dofs() {
     let text = format!(
         "{FRAME_HEAD}[[case.bridge.elements]]\ntype = \"frame\"\nnodes = [2, 3]\nsection = \"s\"\nmaterial = \"steel\"\n[[case.bridge.supports]]\nnode = 1\nfixed = [\"pin\"]\n"
     );
-    let dir = scratch("mechanism");
+    let dir = scratch("cli", "mechanism");
     let file = dir.join("case.toml");
     std::fs::write(&file, text).expect("write");
     let (code, _, err) = vbcv(&["modes", file.to_str().expect("utf8"), "--count", "3"]);
@@ -220,7 +196,7 @@ fn mechanism_names_the_free_dofs() {
 
 #[test]
 fn too_many_modes_are_refused() {
-    let dir = scratch("too-many");
+    let dir = scratch("cli", "too-many");
     let file = dir.join("case.toml");
     std::fs::write(&file, BEAM).expect("write");
     let (code, _, err) = vbcv(&["modes", file.to_str().expect("utf8"), "--count", "100000"]);
@@ -230,7 +206,7 @@ fn too_many_modes_are_refused() {
 
 #[test]
 fn modes_json_has_the_documented_shape() {
-    let dir = scratch("json");
+    let dir = scratch("cli", "json");
     let file = dir.join("case.toml");
     std::fs::write(&file, BEAM).expect("write");
     let (code, out, err) = vbcv(&[
@@ -274,7 +250,7 @@ fn every_subcommand_has_help_with_an_example() {
 
 #[test]
 fn export_model_writes_a_complete_model() {
-    let dir = scratch("export");
+    let dir = scratch("cli", "export");
     let out = dir.join("m.json");
     let grid = Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/act_truss_lrb.toml");
     let (code, _, err) = vbcv(&[
@@ -319,7 +295,7 @@ speed = 27.8
 "#;
 
 fn run_refused(name: &str, text: &str, expect: &[&str]) {
-    let dir = scratch(name);
+    let dir = scratch("cli", name);
     let file = dir.join("case.toml");
     std::fs::write(&file, text).expect("write input");
     let out = dir.join("out");
@@ -364,7 +340,7 @@ fn run_refuses_bad_vehicles_and_steps() {
 
 #[test]
 fn run_into_an_unwritable_directory_fails_cleanly() {
-    let dir = scratch("unwritable");
+    let dir = scratch("cli", "unwritable");
     let file = dir.join("case.toml");
     std::fs::write(&file, CROSSING).expect("write");
     let blocker = dir.join("not-a-dir");
@@ -383,7 +359,7 @@ fn run_into_an_unwritable_directory_fails_cleanly() {
 
 #[test]
 fn run_writes_every_output() {
-    let dir = scratch("run-ok");
+    let dir = scratch("cli", "run-ok");
     let out = dir.join("out");
     let grid = Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/reference_crossing.toml");
     let (code, stdout, err) = vbcv(&[
@@ -453,7 +429,7 @@ fn run_writes_every_output() {
 /// names the CSV, the line and the text, and no output folder appears.
 #[test]
 fn run_with_a_malformed_profile_csv_names_the_line() {
-    let dir = scratch("bad-profile");
+    let dir = scratch("cli", "bad-profile");
     std::fs::write(
         dir.join("profile.csv"),
         "# a joint\nx_m,left_vertical_mm,right_vertical_mm,left_lateral_mm,right_lateral_mm\n0,0,0,0,0\n1,0.5,oops,0,0\n2,0,0,0,0\n",
@@ -500,20 +476,16 @@ fn run_with_a_malformed_profile_csv_names_the_line() {
 /// Run `vbcv ARGS` with the eigensolver forced to fail (the fault-injection
 /// variable of `vbcv::reduction::modal`); returns (exit code, stderr).
 fn vbcv_eigen_failing(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
-        .args(args)
-        .env(vbcv::reduction::modal::FORCE_EIGEN_FAILURE_ENV, "1")
-        .output()
-        .expect("runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let (code, _, err) = vbcv_env(
+        args,
+        &[(vbcv::reduction::modal::FORCE_EIGEN_FAILURE_ENV, "1")],
+    );
+    (code, err)
 }
 
 #[test]
 fn eigensolver_failure_is_a_plain_message_with_exit_2_everywhere() {
-    let dir = scratch("eigen-failure");
+    let dir = scratch("cli", "eigen-failure");
     let file = dir.join("case.toml");
     std::fs::write(&file, CROSSING).expect("write");
     let f = file.to_str().expect("utf8");

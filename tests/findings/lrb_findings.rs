@@ -23,9 +23,7 @@
 //! supports. With the elastic contact the lateral wheel–rail relative
 //! displacement does grow on LRB under strong wind (1.18×).
 
-mod support;
-
-use support::findings::{double_running_case, mean_envelope as envelope, quake, wind};
+use crate::support::findings::{double_running_case, mean_envelope as envelope, quake, wind};
 
 fn case_at(support: &str, speed: f64, extra: &str) -> String {
     double_running_case(Some(support), speed, extra)

@@ -2,8 +2,8 @@
 //! `vbcv::similitude` responds as the prototype scaled by c_a = 1,
 //! c_t = c_l^{1/2}, c_l for displacements and 1/c_t for frequencies.
 
+use crate::support::cli::vbcv_text;
 use std::path::PathBuf;
-use std::process::Command;
 
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::input::{Case, case_from_str, load_case};
@@ -290,36 +290,25 @@ fn unscalable_excitations_are_refused_by_key() {
     }
 }
 
-fn vbcv(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
-        .args(args)
-        .output()
-        .expect("runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
-    )
-}
-
 #[test]
 fn cli_writes_a_case_that_check_accepts() {
     let dir = temp_dir("cli");
     let out = dir.join("model.toml");
     let input = concat!(env!("CARGO_MANIFEST_DIR"), "/grids/reference_crossing.toml");
     let o = out.to_str().unwrap();
-    let (code, text) = vbcv(&["similitude", input, "--scale", "30", "--out", o]);
+    let (code, text) = vbcv_text(&["similitude", input, "--scale", "30", "--out", o]);
     assert_eq!(code, 0, "{text}");
-    let (code, text) = vbcv(&["check", o]);
+    let (code, text) = vbcv_text(&["check", o]);
     assert_eq!(code, 0, "{text}");
     // span 32.4 m / 30, speed 20 m/s / √30.
     assert!(text.contains("span 1.07999999"), "{text}");
     assert!(text.contains("3.6514837"), "{text}");
     for bad in ["0", "-2", "NaN"] {
-        let (code, text) = vbcv(&["similitude", input, "--scale", bad, "--out", o]);
+        let (code, text) = vbcv_text(&["similitude", input, "--scale", bad, "--out", o]);
         assert_eq!(code, 2, "{text}");
         assert!(text.contains("--scale"), "{text}");
     }
-    let (code, text) = vbcv(&["similitude", "--help"]);
+    let (code, text) = vbcv_text(&["similitude", "--help"]);
     assert_eq!(code, 0);
     assert!(text.contains("vbcv similitude grids/reference_crossing.toml --scale 30"));
     std::fs::remove_dir_all(&dir).ok();

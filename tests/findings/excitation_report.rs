@@ -3,14 +3,13 @@
 //! PGA scaling and onset, independence of the streams, the files written and
 //! read back, and refusal of an unwritable output directory.
 
+use crate::support::cli::scratch;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use vbcv::VbcvError;
 use vbcv::excitation::sample::{ExcitationGeometry, ExcitationSample, draw_excitations};
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::excitation::seismic::G;
-use vbcv::excitation::wind::WindPoint;
 use vbcv::input::{Case, load_case};
 use vbcv::io::excitation_report::write_excitation_report;
 use vbcv::io::table::read_parquet;
@@ -18,14 +17,6 @@ use vbcv::io::table::read_parquet;
 /// The El Centro 1940 record, component 180 (peak 0.2808 g at 2.18 s).
 fn el_centro() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2")
-}
-
-/// A fresh scratch directory unique to this process and test.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vbcv-excite-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
 }
 
 /// The reference case: the default act-truss (2 lines, L = 32.4 m), two
@@ -119,7 +110,7 @@ fn wind_bits(s: &ExcitationSample) -> Vec<Vec<u64>> {
 
 #[test]
 fn geometry_of_the_reference_case() {
-    let dir = scratch("geometry");
+    let dir = scratch("excite", "geometry");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     assert_eq!(g.lines, 2);
@@ -151,7 +142,7 @@ fn geometry_of_the_reference_case() {
 
 #[test]
 fn same_key_is_bit_identical_and_another_sample_differs() {
-    let dir = scratch("determinism");
+    let dir = scratch("excite", "determinism");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     let key = SampleKey::single(case.seed, 3);
@@ -206,7 +197,7 @@ fn same_key_is_bit_identical_and_another_sample_differs() {
 
 #[test]
 fn pga_is_exact_and_peak_meets_the_window_centre() {
-    let dir = scratch("seismic");
+    let dir = scratch("excite", "seismic");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     let s = draw_excitations(&case, &g, SampleKey::single(case.seed, 0)).expect("sample");
@@ -253,7 +244,7 @@ fn pga_is_exact_and_peak_meets_the_window_centre() {
 
 #[test]
 fn changing_the_wind_leaves_the_other_draws_bit_identical() {
-    let dir = scratch("independence");
+    let dir = scratch("excite", "independence");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     let key = SampleKey::single(case.seed, 1);
@@ -300,7 +291,7 @@ fn changing_the_wind_leaves_the_other_draws_bit_identical() {
 
 #[test]
 fn report_files_exist_and_read_back() {
-    let dir = scratch("report");
+    let dir = scratch("excite", "report");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     let s = draw_excitations(&case, &g, SampleKey::single(case.seed, 2)).expect("sample");
@@ -463,7 +454,7 @@ fn report_files_exist_and_read_back() {
 
 #[test]
 fn only_the_excitations_the_case_has() {
-    let dir = scratch("subset");
+    let dir = scratch("excite", "subset");
     let text = case_text(&el_centro(), "", "");
     let cut = text.find("[case.wind]").expect("wind section");
     // No wind, no earthquake, hunting off: only the track files.
@@ -510,7 +501,7 @@ fn only_the_excitations_the_case_has() {
 
 #[test]
 fn unwritable_out_dir_is_an_error_and_writes_nothing() {
-    let dir = scratch("unwritable");
+    let dir = scratch("excite", "unwritable");
     let case = reference(&dir);
     let g = ExcitationGeometry::from_case(&case).expect("geometry");
     let s = draw_excitations(&case, &g, SampleKey::single(case.seed, 0)).expect("sample");
@@ -536,7 +527,7 @@ fn unwritable_out_dir_is_an_error_and_writes_nothing() {
 
 #[test]
 fn generator_errors_name_the_key() {
-    let dir = scratch("errors");
+    let dir = scratch("excite", "errors");
     let bad = dir.join("bad.AT2");
     std::fs::write(
         &bad,
@@ -561,37 +552,5 @@ fn generator_errors_name_the_key() {
     g.on_span_window = (5.0, 1.0);
     let e = draw_excitations(&case, &g, SampleKey::single(1, 0)).expect_err("window");
     assert!(e.to_string().contains("geometry.on_span_window"), "{e}");
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Timing of `draw_excitations` for the reference case with 24 wind points
-/// (12 x positions along the span, each at deck and vehicle height) and
-/// 612 s of wind; printed with `--nocapture`.
-#[test]
-fn timing_of_the_reference_case() {
-    let dir = scratch("timing");
-    let case = reference(&dir);
-    let mut g = ExcitationGeometry::from_case(&case).expect("geometry");
-    let xs: Vec<f64> = (0..12).map(|i| 32.4 * i as f64 / 11.0).collect();
-    g.wind_points = xs
-        .iter()
-        .map(|&x| WindPoint { x, height: 13.0 })
-        .chain(xs.iter().map(|&x| WindPoint { x, height: 15.5 }))
-        .collect();
-    let mut times = Vec::new();
-    for i in 0..3 {
-        let t = Instant::now();
-        let s = draw_excitations(&case, &g, SampleKey::single(case.seed, i)).expect("sample");
-        times.push(t.elapsed().as_secs_f64());
-        assert_eq!(s.wind.expect("wind").points.len(), 24);
-    }
-    let g46 = ExcitationGeometry::from_case(&case).expect("geometry");
-    let t = Instant::now();
-    draw_excitations(&case, &g46, SampleKey::single(case.seed, 0)).expect("sample");
-    let t46 = t.elapsed().as_secs_f64();
-    eprintln!(
-        "draw_excitations, reference case (2 vehicles, 612 s of wind): 24 points {:.3} / {:.3} / {:.3} s; 46 points (from_case) {t46:.3} s",
-        times[0], times[1], times[2]
-    );
     let _ = std::fs::remove_dir_all(&dir);
 }

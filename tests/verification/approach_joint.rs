@@ -5,9 +5,7 @@
 //! beam exactly as Frýba's moving force does (it enters and leaves at the
 //! supports); and no indicator is set by where the vehicle starts.
 
-mod support;
-
-use support::references as refs;
+use crate::support::references as refs;
 use vbcv::input::case_from_str;
 use vbcv::prepare::prepare_bridge;
 use vbcv::run::{RunOptions, setup_run};
@@ -49,7 +47,7 @@ fn moving_force(alpha: f64, start: f64, force: f64) -> (f64, Vec<(f64, f64)>) {
     assert_eq!(case.solver.approach_transition_m, 3.0, "the default joint");
     (
         v,
-        support::cases::smooth_history(&toml, true)
+        crate::support::cases::smooth_history(&toml, true)
             .iter()
             .map(|s| (s.t, -s.midspan_vert_disp[0]))
             .collect(),

@@ -1,0 +1,13 @@
+//! The command line and the output folder: bad inputs, error messages, faults, sweeps, sharding, resuming and merging.
+//!
+//! One test binary for the whole group (each binary costs a link and a
+//! start-up in CI); the files beside this one are its modules.
+
+#[path = "../support/mod.rs"]
+mod support;
+
+mod bad_inputs;
+mod cli_errors;
+mod folder_faults;
+mod sweep_folders;
+mod sweep_reliability;
