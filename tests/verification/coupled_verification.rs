@@ -87,11 +87,13 @@ fn moving_force_matches_fryba_undamped_and_damped() {
                 100.0 * (p_sim / p_ref - 1.0),
                 100.0 * rms / p_ref
             );
+            // Measured: peak ≤ 1.2e-4, RMS ≤ 2.5e-4 of the peak (the damped
+            // runs; the undamped ones agree to 1e-5).
             assert!(
-                (p_sim / p_ref - 1.0).abs() < 0.01,
+                (p_sim / p_ref - 1.0).abs() < 5e-4,
                 "peak: α = {alpha}, ξ = {xi}"
             );
-            assert!(rms < 0.02 * p_ref, "RMS: α = {alpha}, ξ = {xi}");
+            assert!(rms < 1e-3 * p_ref, "RMS: α = {alpha}, ξ = {xi}");
         }
     }
 }
@@ -136,8 +138,9 @@ fn compare_sprung(speed: f64, k: f64, c: f64, mass: f64) {
         peak(hist[..n].iter().map(|h| h.2)),
         100.0 * ea / pa
     );
-    assert!(ed < 0.02 * pd, "deflection");
-    assert!(ea < 0.02 * pa, "acceleration");
+    // Measured: deflection 0.02 %, body acceleration ≤ 0.08 % of the peak.
+    assert!(ed < 1e-3 * pd, "deflection");
+    assert!(ea < 3e-3 * pa, "acceleration");
 }
 
 #[test]
@@ -183,8 +186,8 @@ fn newmark_matches_exact_sdof_responses() {
             max_err / max_u
         );
         // Average acceleration: period error (ωΔt)²/12 ≈ 2e-5 per cycle,
-        // accumulating over 10 cycles.
-        assert!(max_err < 2e-3 * max_u);
+        // accumulating over 10 cycles; measured ≤ 4.4e-4 of the peak.
+        assert!(max_err < 1.2e-3 * max_u);
     }
     // The period elongation formula.
     let e = vbcv::solver::newmark::period_elongation(1.0, 0.3);
@@ -248,7 +251,8 @@ fn parked_vehicle_loads_sum_to_its_weight_and_a_stopping_vehicle_settles_to_stat
         "settled {dyn_end:.6e} m vs static {:.6e} m",
         st.midspan_vert_disp_m[0]
     );
-    assert!((dyn_end - st.midspan_vert_disp_m[0]).abs() < 0.01 * st.midspan_vert_disp_m[0].abs());
+    // Measured: 1.2e-4 of the static deflection.
+    assert!((dyn_end - st.midspan_vert_disp_m[0]).abs() < 5e-4 * st.midspan_vert_disp_m[0].abs());
 }
 
 #[test]
@@ -277,7 +281,8 @@ fn results_converge_with_dt_and_residual_flexibility_reduces_the_modes_needed() 
     let without = pk(&base(2e-4, 2), false);
     println!("2 modes: with residual {with:.6e}, without {without:.6e}, 12 modes {exact:.6e}");
     assert!((with - exact).abs() < 0.5 * (without - exact).abs());
-    assert!((with - exact).abs() < 0.01 * exact);
+    // Measured: 3.5e-5 of the 12-mode peak.
+    assert!((with - exact).abs() < 2e-4 * exact);
 }
 
 /// `output_every` thins the history only: the maxima see every step.

@@ -59,7 +59,10 @@ fn beam_frequencies_match_closed_form_and_converge() {
             i + 1,
             err
         );
-        assert!(err < 0.005, "mode {}: error {err}", i + 1);
+        // Consistent-mass Hermite elements: the error grows as (i h)⁴;
+        // measured 4.2e-7 · i⁴ (20 elements).
+        let tol = 1.5e-6 * ((i + 1) as f64).powi(4);
+        assert!(err < tol, "mode {}: error {err} > {tol}", i + 1);
     }
     // Refinement: the error of the 5th mode falls by about 2⁴ per halving
     // (consistent-mass Hermite elements converge at O(h⁴)).
@@ -83,8 +86,13 @@ fn beam_lateral_modes_use_the_lateral_rigidity() {
         .find(|m| m.direction == Direction::Lateral)
         .expect("a lateral mode");
     let exact = PI / (2.0 * 625.0) * (2.0e11f64 / 2303.0).sqrt();
+    println!(
+        "first lateral {:.6} Hz vs {exact:.6} Hz, error {:.2e}",
+        lat.frequency_hz,
+        (lat.frequency_hz - exact).abs() / exact
+    );
     assert!(
-        (lat.frequency_hz - exact).abs() / exact < 1e-3,
+        (lat.frequency_hz - exact).abs() / exact < 1.5e-6,
         "{} vs {exact}",
         lat.frequency_hz
     );
@@ -123,7 +131,8 @@ fn beam_midspan_deflection_matches_pl3_over_48ei() {
         "mid-span {:.6e} m vs {exact:.6e} m, error {err:.2e}",
         r.midspan_vert_disp_m[0]
     );
-    assert!(err < 1e-3);
+    // Measured 5.5e-13: Hermite elements are exact at the nodes.
+    assert!(err < 1e-10);
     // A load between nodes (x = 7.3 m) is distributed with the Hermite
     // shape functions: mid-span deflection by the Maxwell–Betti closed form
     // δ(L/2) = P a (3L² − 4a²) / (48 EI) for a ≤ L/2.
@@ -138,7 +147,9 @@ fn beam_midspan_deflection_matches_pl3_over_48ei() {
     let f = rail_load_vector(&b.model, &b.assembled, &loads).expect("on the bridge");
     let r = solve_static(&b.model, &b.assembled, &f).expect("solves");
     let exact = -p * a * (3.0 * 625.0 - 4.0 * a * a) / (48.0 * 8.535e10);
-    assert!((r.midspan_vert_disp_m[0] - exact).abs() / exact.abs() < 1e-3);
+    let err = (r.midspan_vert_disp_m[0] - exact).abs() / exact.abs();
+    println!("load between nodes: error {err:.2e}");
+    assert!(err < 1e-10);
 }
 
 /// A cantilever frame along x, built with the explicit model.
@@ -232,7 +243,14 @@ fn cantilever_frequencies_match_closed_forms_in_both_planes_and_torsion() {
     for (name, f, exact) in checks {
         let err = (f - exact).abs() / exact;
         println!("{name}: {f:.5} Hz vs {exact:.5} Hz, error {err:.2e}");
-        assert!(err < 2e-3, "{name}: {f} vs {exact}");
+        // Measured: 2.5e-8 (first bending modes), 1.0e-6 (second), 1.8e-4
+        // (torsion, a lumped polar inertia).
+        let tol = match name {
+            "torsion 1" => 6e-4,
+            "vertical 2" | "lateral 2" => 4e-6,
+            _ => 1e-7,
+        };
+        assert!(err < tol, "{name}: {f} vs {exact}, error {err:.2e} > {tol}");
     }
 }
 
@@ -410,7 +428,8 @@ fn act_truss_meets_its_calibration_targets() {
     let r = solve_static(&b.model, &b.assembled, &f).expect("solves");
     let y = -r.midspan_vert_disp_m[0] * 1e3;
     println!("static mid-span deflection {y:.3} mm (target ≈ 10.1 mm)");
-    assert!((9.0..11.0).contains(&y), "{y} mm");
+    // The calibration target (Table 4: y_s = 10.1 mm); achieved 10.088 mm.
+    assert!((y - 10.1).abs() < 0.02, "{y} mm");
     let basis = modal_analysis(&b.model, &b.assembled, ModeRequest::Count(20)).expect("modes");
     let lat = basis
         .modes
@@ -426,8 +445,19 @@ fn act_truss_meets_its_calibration_targets() {
         "first lateral {:.3} Hz, first vertical {:.3} Hz",
         lat.frequency_hz, ver.frequency_hz
     );
-    assert!((1.8..2.2).contains(&lat.frequency_hz));
+    // Targets: sway mode at 2 Hz (achieved 2.004 Hz); the first vertical
+    // bending mode in 4–8 Hz, at the calibrated 5.664 Hz.
+    assert!(
+        (lat.frequency_hz - 2.0).abs() < 0.01,
+        "{}",
+        lat.frequency_hz
+    );
     assert!((4.0..8.0).contains(&ver.frequency_hz));
+    assert!(
+        (ver.frequency_hz - 5.664).abs() < 0.002,
+        "{}",
+        ver.frequency_hz
+    );
     // The lateral sway mode carries most of the lateral mass.
     assert!(lat.effective_mass[2] > 0.8 * basis.total_mass[2]);
 }
