@@ -37,6 +37,7 @@
 pub mod aggregate;
 pub mod error;
 pub mod excitation;
+pub mod hash;
 pub mod input;
 pub mod io;
 pub mod model;

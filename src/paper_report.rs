@@ -1410,7 +1410,6 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
             .fold(f64::NAN, f64::max);
         if let Some(l) = find_lim("lrb", a) {
             let acc = l.3.unwrap_or(0.0);
-            let all = l.2.unwrap_or(0.0);
             sl_checks.push(acc >= v);
             sl_text.push(format!(
                 "below {bound} g (tested {} g): paper {v} m/s, vbcv LRB acc. {} / all {}",
@@ -1418,7 +1417,6 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
                 opt_speed(l.3),
                 opt_speed(l.2)
             ));
-            let _ = all;
         }
     }
     let _ = writeln!(

@@ -12,6 +12,7 @@
 //! [`crate::io::folder`]) and write the new result set, which replaces the
 //! old one as a whole.
 
+use crate::hash::Fnv1a;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -185,15 +186,6 @@ pub struct SweepPlan {
     pub zone_indicators: Vec<String>,
     /// FNV-1a hash of the grid's canonical JSON.
     pub grid_hash: u64,
-}
-
-fn fnv(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
 }
 
 /// A TOML value as the user wrote it (TOML text, not Rust debug text).
@@ -674,7 +666,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         rule: s.rule,
         batch: s.batch,
         zone_indicators: s.zone_indicators.clone(),
-        grid_hash: fnv(canonical.as_bytes()),
+        grid_hash: Fnv1a::of(canonical.as_bytes()),
     })
 }
 

@@ -27,8 +27,6 @@ pub enum Purpose {
     SyntheticGroundMotion,
     /// Random seismic onset time.
     SeismicOnset,
-    /// Anything else; the index distinguishes streams.
-    Other(u32),
 }
 
 impl Purpose {
@@ -41,7 +39,6 @@ impl Purpose {
             Purpose::Wind => 0x0300_0000_0000,
             Purpose::SyntheticGroundMotion => 0x0400_0000_0000,
             Purpose::SeismicOnset => 0x0500_0000_0000,
-            Purpose::Other(i) => 0x0F00_0000_0000 | u64::from(i),
         }
     }
 }

@@ -8,6 +8,7 @@
 //! Parquet files are written with Snappy compression, statistics enabled, dictionary
 //! encoding disabled for `F64` columns, and non-nullable columns (tables hold no nulls).
 
+use crate::hash::Fnv1a;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -287,7 +288,8 @@ impl Table {
         }
         for ((_, a), (_, b)) in self.columns.iter_mut().zip(&other.columns) {
             // Kinds were checked above, so this always succeeds.
-            let _ = a.extend_from(b);
+            let same_kind = a.extend_from(b);
+            debug_assert!(same_kind);
         }
         Ok(())
     }
@@ -342,35 +344,7 @@ impl Table {
                 ColumnData::Str(v) => v.iter().for_each(|s| h.str(s)),
             }
         }
-        h.0
-    }
-}
-
-/// Hand-written FNV-1a, 64-bit.
-struct Fnv1a(u64);
-
-impl Fnv1a {
-    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-
-    fn new() -> Self {
-        Fnv1a(Self::OFFSET)
-    }
-
-    fn bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(Self::PRIME);
-        }
-    }
-
-    fn u64(&mut self, x: u64) {
-        self.bytes(&x.to_le_bytes());
-    }
-
-    fn str(&mut self, s: &str) {
-        self.u64(s.len() as u64);
-        self.bytes(s.as_bytes());
+        h.finish()
     }
 }
 

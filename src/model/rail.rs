@@ -47,16 +47,6 @@ impl RailInterpolation {
     pub fn is_off_bridge(&self) -> bool {
         self.vertical.is_empty() && self.lateral.is_empty()
     }
-
-    /// Vertical displacement for a vector of equation values.
-    pub fn vertical_of(&self, q: &[f64]) -> f64 {
-        self.vertical.iter().map(|&(e, w)| w * q[e]).sum()
-    }
-
-    /// Lateral displacement for a vector of equation values.
-    pub fn lateral_of(&self, q: &[f64]) -> f64 {
-        self.lateral.iter().map(|&(e, w)| w * q[e]).sum()
-    }
 }
 
 /// The x-range covered by a rail.

@@ -58,8 +58,6 @@ pub struct BridgeModal {
     /// Φ rows of the interface equations (rails and mid-span nodes),
     /// row-major, k per row.
     rows: Vec<f64>,
-    /// Interface equations in row order.
-    interface_eqs: Vec<usize>,
     /// The generalised interface coordinates u_g in which the contacts are
     /// evaluated: where the two rails of a line have nodes at the same
     /// stations, each pair of like rail DOFs (u_y, θ_z, u_z, θ_y) becomes
@@ -445,11 +443,6 @@ pub struct RailCompliance {
 }
 
 impl BridgeModal {
-    /// Number of interface rows.
-    pub fn interface_len(&self) -> usize {
-        self.interface_eqs.len()
-    }
-
     /// Index of an equation among the interface rows.
     pub fn interface_index(&self, eq: usize) -> Option<usize> {
         self.row_of_eq.get(eq).copied().filter(|&r| r != usize::MAX)
@@ -635,8 +628,7 @@ fn generalised_coordinates(
             // Mean m = (u_L + u_R)/2, half-difference δ = (u_L − u_R)/2b;
             // u_L = m + b δ, u_R = m − b δ.
             let vertical = |d: usize| d == 1 || d == 5;
-            for &(d, rl, rr) in pairs.iter().filter(|p| vertical(p.0)) {
-                let _ = d;
+            for &(_, rl, rr) in pairs.iter().filter(|p| vertical(p.0)) {
                 let g = defs.len();
                 defs.push(vec![(rl, 0.5), (rr, 0.5)]);
                 expand[rl].push((g, 1.0));
@@ -840,7 +832,6 @@ pub fn bridge_modal(
         participation,
         row_of_eq,
         rows,
-        interface_eqs,
         gen_of_row,
         n_gen,
         n_contact_gen,
@@ -2432,11 +2423,6 @@ impl CoupledStepper {
         }
         o.on_bridge.clear();
         o.on_bridge.extend_from_slice(&self.on);
-    }
-
-    /// The current modal coordinates (for tests).
-    pub fn modal_state(&self) -> &[f64] {
-        &self.q
     }
 }
 
