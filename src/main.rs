@@ -12,8 +12,6 @@ use clap::{Parser, Subcommand};
 
 use vbcv::VbcvError;
 use vbcv::input::{Case, load_case};
-use vbcv::model::fe::RailSide;
-use vbcv::model::vehicle::ContainerVehicleParams;
 use vbcv::prepare::{PreparedBridge, prepare_bridge};
 use vbcv::reduction::modal::{ModeRequest, modal_analysis};
 use vbcv::reduction::statics::{RailPointLoad, rail_load_vector, solve_static};
@@ -638,33 +636,7 @@ fn static_loads(case: &Case, b: &PreparedBridge) -> (Vec<RailPointLoad>, String)
             format!("{} point load(s)", case.point_loads.len()),
         );
     }
-    let g = case.solver.gravity;
-    let mid = b.model.span / 2.0;
-    let mut loads = Vec::new();
-    for v in &case.vehicles {
-        let axles: Vec<(f64, f64)> = match &v.model {
-            vbcv::input::VehicleModel::MovingForce(p) => vec![(0.0, p.force)],
-            vbcv::input::VehicleModel::SprungMass(p) => vec![(0.0, p.mass * g)],
-            vbcv::input::VehicleModel::ContainerVehicle(p) => {
-                let p: &ContainerVehicleParams = p;
-                p.axle_offsets()
-                    .iter()
-                    .map(|&o| (o, p.axle_load(g)))
-                    .collect()
-            }
-        };
-        for (off, force) in axles {
-            for side in [RailSide::Left, RailSide::Right] {
-                loads.push(RailPointLoad {
-                    line: v.line,
-                    side,
-                    x: mid + off,
-                    vertical: force / 2.0,
-                    lateral: 0.0,
-                });
-            }
-        }
-    }
+    let loads = vbcv::solver::loads::parked_vehicle_loads(case, &b.model, None);
     let n = case.vehicles.len();
     (
         loads,

@@ -14,7 +14,7 @@
 //! not in the sweep results: they are solved here from the library (the
 //! grid's bridge, `K u = f` with [`solve_static`], under the two vehicles
 //! parked at mid-span as axle loads plus the mean wind on truss and
-//! vehicles, [`bridge_buffeting_per_length`] and [`vehicle_wind_force`] with
+//! vehicles, [`crate::solver::loads::parked_vehicle_loads`] with
 //! the fluctuations set to zero). Nothing here tunes the model.
 //!
 //! Statistics: every vbcv value is a statistic over the Monte Carlo samples
@@ -27,12 +27,12 @@ use std::path::{Path, PathBuf};
 
 use crate::aggregate::{percentile, safety_zone_plots};
 use crate::error::{Result, VbcvError};
-use crate::excitation::wind::{bridge_buffeting_per_length, vehicle_wind_force};
-use crate::input::{BridgeSpec, Case, VehicleModel};
+use crate::excitation::sample::ExcitationGeometry;
+use crate::input::Case;
 use crate::io::table::{ColumnData, Table, read_parquet, write_atomic, write_csv};
-use crate::model::fe::RailSide;
 use crate::prepare::prepare_bridge;
-use crate::reduction::statics::{RailPointLoad, rail_load_vector, solve_static};
+use crate::reduction::statics::{rail_load_vector, solve_static};
+use crate::solver::loads::parked_vehicle_loads;
 use crate::sweep::{Coord, plan_sweep};
 
 // ---------------------------------------------------------------------------
@@ -454,81 +454,18 @@ pub struct StaticDeflection {
 /// Static solve of `case`'s bridge under its vehicles parked with their
 /// centres at mid-span (axle loads split between the rails, as `vbcv
 /// static`) and the mean wind (fluctuations zero): on the truss the mean
-/// drag and lift per length at the deck height, shared equally by the rails
-/// at 48 stations (as the dynamic run lumps it on the rail nodes); on each
-/// vehicle the side force and lift of a parked vehicle (yaw 90°) at the
-/// vehicle height, shared by its eight wheels, and its roll moment as a
-/// vertical load transfer `M / (4 b)` per axle between the rails (b the
-/// contact-point distance). Returns (max |vertical|, max |lateral|) in m.
+/// drag and lift per length at the deck height, at the wind stations of the
+/// dynamic run and lumped as it lumps them; on each vehicle the side force,
+/// lift and roll moment of a parked vehicle
+/// ([`parked_vehicle_loads`]). Returns (max |vertical|, max |lateral|) in m.
 pub fn static_deflection(case: &Case) -> Result<(f64, f64)> {
     let b = prepare_bridge(&case.bridge)?;
-    let g = case.solver.gravity;
-    let span = b.model.span;
-    let mid = span / 2.0;
     let wind = case.wind.filter(|w| w.mean_speed > 0.0);
-    let mut loads = Vec::new();
-    for v in &case.vehicles {
-        let VehicleModel::ContainerVehicle(p) = &v.model else {
-            return Err(out_err(
-                "static deflection: only container vehicles are supported",
-            ));
-        };
-        let (side, lift, roll) = match &wind {
-            Some(w) => {
-                let len = 2.0 * (p.half_bogie_distance + p.half_wheelbase) + 2.0;
-                let l = vehicle_wind_force(
-                    w,
-                    w.mean_at(w.vehicle_height),
-                    0.0,
-                    0.0,
-                    0.0,
-                    p.side_area,
-                    p.frontal_area,
-                    len,
-                );
-                (l.side_force, l.lift_force, l.roll_moment)
-            }
-            None => (0.0, 0.0, 0.0),
-        };
-        let axle = p.axle_load(g);
-        for off in p.axle_offsets() {
-            for (rail, sign) in [(RailSide::Left, -1.0), (RailSide::Right, 1.0)] {
-                loads.push(RailPointLoad {
-                    line: v.line,
-                    side: rail,
-                    x: mid + off,
-                    vertical: axle / 2.0 - lift / 8.0
-                        + sign * roll / (4.0 * p.contact_point_distance),
-                    lateral: side / 8.0,
-                });
-            }
-        }
-    }
-    if let (Some(w), BridgeSpec::ActTruss(a)) = (&wind, &case.bridge) {
-        let (fl, fv) = bridge_buffeting_per_length(
-            w,
-            w.mean_at(w.deck_height),
-            0.0,
-            0.0,
-            a.depth * w.truss_solidity_ratio,
-            a.truss_spacing,
-        );
-        let n = 48;
-        let trib = span / n as f64;
-        let nr = b.model.rails.len().max(1) as f64;
-        for i in 0..n {
-            let x = (i as f64 + 0.5) * trib;
-            for r in &b.model.rails {
-                loads.push(RailPointLoad {
-                    line: r.line,
-                    side: r.side,
-                    x,
-                    vertical: -fv * trib / nr,
-                    lateral: fl * trib / nr,
-                });
-            }
-        }
-    }
+    let points = match &wind {
+        Some(_) => ExcitationGeometry::from_case(case)?.wind_points,
+        None => Vec::new(),
+    };
+    let loads = parked_vehicle_loads(case, &b.model, wind.as_ref().map(|w| (w, &points[..])));
     let f =
         rail_load_vector(&b.model, &b.assembled, &loads).map_err(|r| r.in_file(&case.source))?;
     let r = solve_static(&b.model, &b.assembled, &f)?;

@@ -8,6 +8,9 @@ use crate::model::vehicle_matrices::{ElasticContact, VehicleMatrices, hertz_stif
 use crate::prepare::PreparedBridge;
 use crate::reduction::modal::{ModalBasis, ModeRequest, modal_analysis};
 use crate::solver::coupled::{BridgeModal, Kinematics, PlacedVehicle, bridge_modal};
+use crate::solver::loads::{
+    BridgeWindStation, VehicleWindExposure, bridge_wind_section, bridge_wind_stations,
+};
 use crate::solver::newmark::{Newmark, period_elongation};
 
 /// Everything a run needs besides the excitations.
@@ -502,8 +505,6 @@ pub fn summary_json(case: &Case, setup: &RunSetup, r: &RunResult) -> serde_json:
 /// A vehicle's wind properties: side area, frontal area, length, lever of
 /// the side force about the body's centre of mass, and the body's lateral,
 /// vertical and roll DOFs.
-type VehicleWindProps = (f64, f64, f64, f64, usize, usize, usize);
-
 /// Wind loads of one sample, precomputed on the wind's time grid.
 struct WindLoads {
     params: crate::excitation::wind::WindParams,
@@ -513,12 +514,10 @@ struct WindLoads {
     /// Modal wind force, row-major n_t × k.
     modal: Vec<f64>,
     field: crate::excitation::wind::WindField,
-    /// (x, deck point index, vehicle-height point index)
-    stations: Vec<(f64, usize, usize)>,
-    /// Per vehicle: (side area, frontal area, length, lever of the side
-    /// force about the body's centre of mass, lateral DOF, vertical DOF,
-    /// roll DOF).
-    vehicles: Vec<Option<VehicleWindProps>>,
+    /// The bridge's wind stations (deck and vehicle-height points).
+    stations: Vec<BridgeWindStation>,
+    /// Per vehicle: how the wind acts on it (container vehicles only).
+    vehicles: Vec<Option<VehicleWindExposure>>,
 }
 
 /// The excitations of one sample, as seen by the stepper: irregularity and
@@ -601,69 +600,33 @@ fn wind_loads(
 ) -> WindLoads {
     let k = setup.basis.len();
     let model = &bridge.model;
-    // Deck and vehicle-height points at the same x.
-    let mut stations = Vec::new();
-    for (i, p) in field.points.iter().enumerate() {
-        if (p.height - params.deck_height).abs() < 1e-9 {
-            let j = field
-                .points
-                .iter()
-                .position(|q| {
-                    (q.x - p.x).abs() < 1e-9 && (q.height - params.vehicle_height).abs() < 1e-9
-                })
-                .unwrap_or(i);
-            stations.push((p.x, i, j));
-        }
-    }
-    stations.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Exposed truss area per length and deck width.
-    let (area, width) = match &case.bridge {
-        crate::input::BridgeSpec::ActTruss(p) => {
-            (p.depth * params.truss_solidity_ratio, p.truss_spacing)
-        }
-        _ => (1.0, 1.0),
-    };
+    let stations = bridge_wind_stations(model, &field.points, &params);
+    let (area, width) = bridge_wind_section(&case.bridge, &params);
     // Each station's force goes to the nearest node of every rail, shared
     // equally; its modal load vector per direction.
-    let mut influence: Vec<[Vec<f64>; 2]> = Vec::new();
-    let ns = stations.len();
-    for (si, &(x, _, _)) in stations.iter().enumerate() {
-        let lo = if si == 0 {
-            x
-        } else {
-            0.5 * (x + stations[si - 1].0)
-        };
-        let hi = if si + 1 == ns {
-            x
-        } else {
-            0.5 * (x + stations[si + 1].0)
-        };
-        let trib = (hi - lo).max(0.0);
-        let mut inf = [vec![0.0; k], vec![0.0; k]];
-        let nr = model.rails.len().max(1) as f64;
-        for rail in &model.rails {
-            let Some(&node) = rail.nodes.iter().min_by(|&&a, &&b| {
-                (model.nodes[a].position[0] - x)
-                    .abs()
-                    .total_cmp(&(model.nodes[b].position[0] - x).abs())
-            }) else {
-                continue;
-            };
-            for (slot, d) in [(0usize, 2usize), (1, 1)] {
-                if let Some(eq) = bridge.assembled.dof_map.eq(node, d)
-                    && let Some(phi) = setup.modal.phi_row(eq)
-                {
-                    for s in 0..k {
-                        inf[slot][s] += phi[s] * trib / nr;
+    let nr = model.rails.len().max(1) as f64;
+    let influence: Vec<[Vec<f64>; 2]> = stations
+        .iter()
+        .map(|st| {
+            let mut inf = [vec![0.0; k], vec![0.0; k]];
+            for node in st.rail_nodes.iter().flatten() {
+                for (slot, d) in [(0usize, 2usize), (1, 1)] {
+                    if let Some(eq) = bridge.assembled.dof_map.eq(*node, d)
+                        && let Some(phi) = setup.modal.phi_row(eq)
+                    {
+                        for s in 0..k {
+                            inf[slot][s] += phi[s] * st.tributary_m / nr;
+                        }
                     }
                 }
             }
-        }
-        influence.push(inf);
-    }
+            inf
+        })
+        .collect();
     let nt = field.lateral.first().map(|v| v.len()).unwrap_or(0);
     let mut modal = vec![0.0; nt * k];
-    for (si, &(_, di, _)) in stations.iter().enumerate() {
+    for (si, st) in stations.iter().enumerate() {
+        let di = st.deck_point;
         let mean = field.mean[di];
         for it in 0..nt {
             let (fl, fv) = crate::excitation::wind::bridge_buffeting_per_length(
@@ -683,16 +646,11 @@ fn wind_loads(
     let vehicles = case
         .vehicles
         .iter()
-        .map(|v| match &v.model {
-            crate::input::VehicleModel::ContainerVehicle(p) => Some((
-                p.side_area,
-                p.frontal_area,
-                2.0 * (p.half_bogie_distance + p.half_wheelbase) + 2.0,
-                p.wind_pressure_height - p.body_cg_height,
-                1,
-                0,
-                2,
-            )),
+        .zip(&setup.vehicles)
+        .map(|(v, placed)| match &v.model {
+            crate::input::VehicleModel::ContainerVehicle(p) => {
+                VehicleWindExposure::of(p, &placed.matrices)
+            }
             _ => None,
         })
         .collect();
@@ -840,7 +798,7 @@ impl crate::solver::coupled::EnvironmentInput for RunInputs {
     }
     fn add_vehicle_force(&self, i: usize, t: f64, x: f64, speed: f64, f: &mut [f64]) {
         let Some(w) = &self.wind else { return };
-        let Some(Some((side, front, len, lever, lat, vert, roll))) = w.vehicles.get(i) else {
+        let Some(Some(ex)) = w.vehicles.get(i) else {
             return;
         };
         if w.stations.is_empty() {
@@ -850,8 +808,8 @@ impl crate::solver::coupled::EnvironmentInput for RunInputs {
         let st = w
             .stations
             .iter()
-            .min_by(|a, b| (a.0 - x).abs().total_cmp(&(b.0 - x).abs()))
-            .map(|s| s.2)
+            .min_by(|a, b| (a.x - x).abs().total_cmp(&(b.x - x).abs()))
+            .map(|s| s.vehicle_point)
             .unwrap_or(0);
         let (uw, vw) = w.field.at(st, t);
         let load = crate::excitation::wind::vehicle_wind_force(
@@ -860,12 +818,12 @@ impl crate::solver::coupled::EnvironmentInput for RunInputs {
             uw,
             vw,
             speed,
-            *side,
-            *front,
-            *len,
+            ex.side_area,
+            ex.frontal_area,
+            ex.length,
         );
-        f[*lat] += load.side_force;
-        f[*vert] += load.lift_force;
-        f[*roll] += load.side_force * lever;
+        f[ex.lateral_dof] += load.side_force;
+        f[ex.vertical_dof] += load.lift_force;
+        f[ex.roll_dof] += load.side_force * ex.lever;
     }
 }

@@ -146,6 +146,15 @@ impl ContainerVehicleParams {
         [l + a, l - a, -l + a, -l - a]
     }
 
+    /// Length of the vehicle exposed to the wind (m): the distance between
+    /// the outer axles, 2 (l + a), plus the car body's overhang of 1 m
+    /// beyond each outer axle (the default vehicle: 10 + 2 = 12 m, the
+    /// close to a 40 ft container's 12.2 m; docs/DESIGN.md §4.3).
+    pub fn wind_exposed_length(&self) -> f64 {
+        const OVERHANG_BOTH_ENDS_M: f64 = 2.0;
+        2.0 * (self.half_bogie_distance + self.half_wheelbase) + OVERHANG_BOTH_ENDS_M
+    }
+
     /// Static load of each axle (N) under gravity `g`: the vehicle is
     /// symmetric, so each axle carries a quarter of the weight.
     pub fn axle_load(&self, g: f64) -> f64 {

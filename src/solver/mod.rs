@@ -2,4 +2,5 @@
 //! vehicle–bridge stepper.
 
 pub mod coupled;
+pub mod loads;
 pub mod newmark;

@@ -394,34 +394,26 @@ fn act_truss(support: &str) -> String {
     )
 }
 
-/// Two default vehicles parked at mid-span, one per line, as axle loads.
-fn parked_vehicle_loads(span: f64) -> Vec<RailPointLoad> {
-    let p = vbcv::model::vehicle::ContainerVehicleParams::default();
-    let mut loads = Vec::new();
-    for line in [1, 2] {
-        for off in p.axle_offsets() {
-            for side in [
-                vbcv::model::fe::RailSide::Left,
-                vbcv::model::fe::RailSide::Right,
-            ] {
-                loads.push(RailPointLoad {
-                    line,
-                    side,
-                    x: span / 2.0 + off,
-                    vertical: p.axle_load(9.80665) / 2.0,
-                    lateral: 0.0,
-                });
-            }
-        }
-    }
-    loads
+/// The case's two default vehicles parked at mid-span, one per line, as
+/// axle loads (the library's static load case, as `vbcv static` uses it).
+fn parked_vehicle_loads(case: &vbcv::input::Case, span: f64) -> Vec<RailPointLoad> {
+    let b = prepare_bridge(&case.bridge).expect("builds");
+    assert_eq!(b.model.span, span);
+    vbcv::solver::loads::parked_vehicle_loads(case, &b.model, None)
 }
 
 #[test]
 fn act_truss_meets_its_calibration_targets() {
     let case = case_from_str(&act_truss("rigid"), "act.toml").expect("valid");
     let b = prepare_bridge(&case.bridge).expect("builds");
-    let loads = parked_vehicle_loads(b.model.span);
+    let loads = parked_vehicle_loads(&case, b.model.span);
+    // 16 wheel loads (two vehicles, four axles, two rails), at the axle
+    // positions 16.2 ± 5 and ± 3 m, summing to the two vehicles' weight.
+    assert_eq!(loads.len(), 16);
+    let mut xs: Vec<f64> = loads.iter().map(|l| l.x).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    assert_eq!(xs, vec![11.2, 13.2, 19.2, 21.2]);
     let total: f64 = loads.iter().map(|l| l.vertical).sum();
     assert!((total - 2.0 * 54_500.0 * 9.80665).abs() < 1e-6 * total);
     let f = rail_load_vector(&b.model, &b.assembled, &loads).expect("on the bridge");
@@ -508,7 +500,8 @@ fn lrb_bridge_is_isolated_and_its_dashpots_follow_the_equivalent_model() {
     assert_eq!(links, 4);
     // LRB raises the static vertical deflection a little (bearing
     // compliance is in series): compare.
-    let loads = parked_vehicle_loads(32.4);
+    let case = case_from_str(&act_truss("rigid"), "act.toml").expect("valid");
+    let loads = parked_vehicle_loads(&case, 32.4);
     let d = |b: &vbcv::prepare::PreparedBridge| {
         let f = rail_load_vector(&b.model, &b.assembled, &loads).expect("on");
         -solve_static(&b.model, &b.assembled, &f)
