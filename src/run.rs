@@ -332,11 +332,11 @@ pub fn setup_run_shared(
     })
 }
 
-/// Run a set-up case on its bridge with the given inputs.
+/// Run a set-up case on its bridge with the given inputs; `recorder` sees
+/// every step.
 pub fn simulate(
     bridge: &PreparedBridge,
     setup: &RunSetup,
-    output_every: usize,
     track: &dyn crate::solver::coupled::TrackInput,
     env: &dyn crate::solver::coupled::EnvironmentInput,
     initial: Option<&(Vec<f64>, Vec<f64>, Vec<f64>)>,
@@ -349,7 +349,6 @@ pub fn simulate(
         vehicles: &setup.vehicles,
         newmark: setup.newmark,
         steps: setup.steps,
-        output_every,
         approach: setup.approach,
         initial_modal_state: initial,
     };
@@ -433,7 +432,6 @@ pub fn execute(
         simulate(
             bridge,
             setup,
-            1,
             inputs,
             inputs,
             inputs.initial_modal_state.as_ref(),

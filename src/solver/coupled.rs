@@ -1358,8 +1358,6 @@ pub struct CoupledProblem<'a> {
     pub newmark: Newmark,
     /// Number of steps.
     pub steps: usize,
-    /// Record every this many steps.
-    pub output_every: usize,
     /// The joint between each deck end and its approach.
     pub approach: ApproachJoint,
     /// Bridge modal state (q, q̇, q̈) added at t = 0 (the wind pre-run).
@@ -1672,8 +1670,9 @@ impl CoupledStepper {
         }
     }
 
-    /// Run the problem from rest (static equilibrium at t = 0), recording
-    /// every `output_every` steps.
+    /// Run the problem from rest (static equilibrium at t = 0), handing
+    /// every step to `recorder` (thinning a history is the recorder's
+    /// business, so that no maximum can fall between recorded steps).
     pub fn run(
         &mut self,
         p: &CoupledProblem<'_>,
@@ -1702,9 +1701,7 @@ impl CoupledStepper {
             {
                 return s;
             }
-            if n % p.output_every == 0 {
-                recorder.record(&self.out);
-            }
+            recorder.record(&self.out);
         }
         RunStatus::Ok
     }
@@ -2458,7 +2455,6 @@ mod tests {
             vehicles: &setup.vehicles,
             newmark: setup.newmark,
             steps: 0,
-            output_every: 1,
             approach: setup.approach,
             initial_modal_state: None,
         };

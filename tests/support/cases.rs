@@ -21,7 +21,7 @@ pub fn smooth_history(toml: &str, residual: bool) -> Vec<StepOutput> {
     )
     .expect("setup");
     let mut rec = HistoryRecorder::default();
-    let status = simulate(&bridge, &setup, 1, &SmoothTrack, &Calm, None, &mut rec);
+    let status = simulate(&bridge, &setup, &SmoothTrack, &Calm, None, &mut rec);
     assert_eq!(status, RunStatus::Ok);
     rec.steps
 }

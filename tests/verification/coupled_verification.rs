@@ -219,7 +219,7 @@ fn parked_vehicle_loads_sum_to_its_weight_and_a_stopping_vehicle_settles_to_stat
     let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
     let mut rec = HistoryRecorder::default();
     assert_eq!(
-        simulate(&bridge, &setup, 50, &SmoothTrack, &Calm, None, &mut rec),
+        simulate(&bridge, &setup, &SmoothTrack, &Calm, None, &mut rec),
         RunStatus::Ok
     );
     let last = rec.steps.last().expect("steps");

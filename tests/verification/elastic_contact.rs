@@ -27,7 +27,7 @@ fn history(toml: &str) -> Vec<StepOutput> {
     let bridge = prepare_bridge(&case.bridge).expect("bridge");
     let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
     let mut rec = HistoryRecorder::default();
-    let status = simulate(&bridge, &setup, 1, &SmoothTrack, &Calm, None, &mut rec);
+    let status = simulate(&bridge, &setup, &SmoothTrack, &Calm, None, &mut rec);
     assert_eq!(status, RunStatus::Ok);
     rec.steps
 }
