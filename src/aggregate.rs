@@ -42,6 +42,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::io::svg::ContourPlot;
 use crate::io::table::{ColumnData, ColumnKind, Table};
+use crate::reliability::{
+    DEFAULT_CONFIDENCE, anderson_darling, fit_gev, fit_gumbel, quantile_ci, reliability_index,
+    two_sided_z,
+};
 use crate::safety::{INDICATORS, N_INDICATORS};
 
 /// z of the two-sided 95 % normal interval, used for the Wilson intervals of
@@ -247,6 +251,92 @@ struct IndicatorStats {
     /// Tie-breaker between indicators: the same statistic over ok samples
     /// only (max for the exceedance rule), divided by the limit.
     secondary: f64,
+    /// Confidence interval of the rule's statistic (failures counted as
+    /// +∞ responses), NaN where the sample count cannot resolve a bound;
+    /// both NaN under the max rule, which has no estimated quantity.
+    rule_lo: f64,
+    /// Upper bound, see `rule_lo`.
+    rule_hi: f64,
+    /// The verdict with its confidence.
+    verdict: Verdict,
+}
+
+/// A verdict that says how sure it is (docs/DESIGN.md §7, "Confidence").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// The rule's statistic is below the limit with the stated confidence.
+    Safe,
+    /// The rule's statistic is at or above the limit with the stated
+    /// confidence.
+    Unsafe,
+    /// The confidence interval straddles the limit, or the sample count
+    /// cannot resolve the bound that would decide.
+    Undecided,
+}
+
+impl Verdict {
+    /// `"safe"`, `"unsafe"` or `"undecided"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Safe => "safe",
+            Verdict::Unsafe => "unsafe",
+            Verdict::Undecided => "undecided",
+        }
+    }
+
+    /// Parses [`Verdict::as_str`].
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "safe" => Some(Verdict::Safe),
+            "unsafe" => Some(Verdict::Unsafe),
+            "undecided" => Some(Verdict::Undecided),
+            _ => None,
+        }
+    }
+
+    /// The verdict of an interval `(lo, hi)` of a statistic judged by
+    /// `statistic < threshold`: safe when `hi < threshold`, unsafe when
+    /// `lo ≥ threshold`, else undecided (a NaN bound decides nothing).
+    pub fn of_interval(lo: f64, hi: f64, threshold: f64) -> Self {
+        if hi < threshold {
+            Verdict::Safe
+        } else if lo >= threshold {
+            Verdict::Unsafe
+        } else {
+            Verdict::Undecided
+        }
+    }
+
+    /// The cell's verdict from its indicators': unsafe when any is unsafe,
+    /// safe when all are safe, else undecided.
+    pub fn combine(vs: impl IntoIterator<Item = Verdict>) -> Self {
+        let mut all_safe = true;
+        for v in vs {
+            match v {
+                Verdict::Unsafe => return Verdict::Unsafe,
+                Verdict::Undecided => all_safe = false,
+                Verdict::Safe => {}
+            }
+        }
+        if all_safe {
+            Verdict::Safe
+        } else {
+            Verdict::Undecided
+        }
+    }
+}
+
+/// The suffix of the columns `{indicator}_{suffix}_lo` / `_hi` holding the
+/// confidence interval of what `rule` judges: `p95` for the p95 rule,
+/// `exceed_verdict` (the exceedance fraction with failures counted) for the
+/// exceedance rule, none for the max rule (it judges the samples
+/// themselves, nothing is estimated).
+pub fn rule_interval_suffix(rule: SafetyRule) -> Option<&'static str> {
+    match rule {
+        SafetyRule::P95BelowLimit => Some("p95"),
+        SafetyRule::MaxBelowLimit => None,
+        SafetyRule::ExceedanceBelow { .. } => Some("exceed_verdict"),
+    }
 }
 
 /// Statistics of the ok values `ok` (finite) of one indicator, with
@@ -256,6 +346,7 @@ fn indicator_stats(
     n_failed: usize,
     limit: f64,
     rule: SafetyRule,
+    level: f64,
 ) -> IndicatorStats {
     ok.sort_by(f64::total_cmp);
     let n = ok.len();
@@ -280,24 +371,34 @@ fn indicator_stats(
     };
     let (exceed_lo, exceed_hi) = wilson_interval(above as u64, n as u64, Z95);
     let total = n + n_failed;
-    let (utilisation, secondary) = match rule {
+    let (utilisation, secondary, rule_lo, rule_hi, verdict) = match rule {
         SafetyRule::P95BelowLimit => {
+            let mut padded = ok.to_vec();
+            padded.resize(total, f64::INFINITY);
             let u = if n_failed == 0 {
                 p95
             } else {
-                let mut padded = ok.to_vec();
-                padded.resize(total, f64::INFINITY);
                 percentile(&padded, 0.95)
             };
-            (u / limit, p95 / limit)
+            let (lo, hi) = quantile_ci(&padded, 0.95, level);
+            let v = Verdict::of_interval(lo, hi, limit);
+            (u / limit, p95 / limit, lo, hi, v)
         }
         SafetyRule::MaxBelowLimit => {
             let u = if n_failed > 0 { f64::INFINITY } else { max };
-            (u / limit, max / limit)
+            let v = if u < limit {
+                Verdict::Safe
+            } else {
+                Verdict::Unsafe
+            };
+            (u / limit, max / limit, f64::NAN, f64::NAN, v)
         }
         SafetyRule::ExceedanceBelow { fraction } => {
             let e = (above + n_failed) as f64 / total as f64;
-            (e / fraction, max / limit)
+            let (lo, hi) =
+                wilson_interval((above + n_failed) as u64, total as u64, two_sided_z(level));
+            let v = Verdict::of_interval(lo, hi, fraction);
+            (e / fraction, max / limit, lo, hi, v)
         }
     };
     IndicatorStats {
@@ -311,6 +412,9 @@ fn indicator_stats(
         exceed_hi,
         utilisation,
         secondary,
+        rule_lo,
+        rule_hi,
+        verdict,
     }
 }
 
@@ -407,8 +511,40 @@ pub fn aggregate_cells_per_cell(
     limits_of: &dyn Fn(u64) -> Vec<(String, f64)>,
     rule: SafetyRule,
 ) -> Result<Table, AggregateError> {
+    aggregate_cells_at(samples, limits_of, rule, DEFAULT_CONFIDENCE)
+}
+
+/// Refuses a confidence level outside (0, 1).
+pub fn validate_confidence(level: f64) -> Result<(), AggregateError> {
+    if level > 0.0 && level < 1.0 {
+        Ok(())
+    } else {
+        Err(AggregateError::BadValue {
+            column: "confidence".into(),
+            detail: format!("confidence level {level} is not in (0, 1)"),
+        })
+    }
+}
+
+/// [`aggregate_cells_per_cell`] with the verdicts' confidence `level` in
+/// (0, 1) (e.g. 0.95). After `governing_utilisation` it appends, per
+/// indicator, the interval of what the rule judges at that level
+/// (`<name>_p95_lo`, `_p95_hi`: distribution-free, from order statistics,
+/// see [`crate::reliability::quantile_ci`]; `<name>_exceed_verdict_lo`,
+/// `_hi`: Wilson interval of the exceedance fraction with failures counted;
+/// none for the max rule), NaN where the sample count cannot resolve a
+/// bound, and `<name>_verdict` (Str: `safe`, `unsafe`, `undecided`); then
+/// the cell's `verdict` (unsafe when an indicator is unsafe, safe when all
+/// are safe, else undecided). The point verdict `safe` is kept beside it.
+pub fn aggregate_cells_at(
+    samples: &Table,
+    limits_of: &dyn Fn(u64) -> Vec<(String, f64)>,
+    rule: SafetyRule,
+    level: f64,
+) -> Result<Table, AggregateError> {
     samples.validate().map_err(table_err)?;
     rule.validate()?;
+    validate_confidence(level)?;
     let cell = u64_col(samples, "cell")?;
     let status = str_col(samples, "status")?;
     let indicators: Vec<&[f64]> = INDICATORS
@@ -435,6 +571,9 @@ pub fn aggregate_cells_per_cell(
     let mut safe = Vec::with_capacity(n_cells);
     let mut gov_name = Vec::with_capacity(n_cells);
     let mut gov_util = Vec::with_capacity(n_cells);
+    let mut ci: Vec<[Vec<f64>; 2]> = vec![[Vec::new(), Vec::new()]; N_INDICATORS];
+    let mut ind_verdicts: Vec<Vec<String>> = vec![Vec::new(); N_INDICATORS];
+    let mut cell_verdicts = Vec::with_capacity(n_cells);
 
     for (&c, rows) in &groups {
         let limit_values = resolve_limits(&limits_of(c)).map_err(|e| match e {
@@ -489,6 +628,7 @@ pub fn aggregate_cells_per_cell(
         }
         let n_failed = rows.len() - ok_rows.len();
         let mut best: Option<(usize, f64, f64)> = None;
+        let mut verdicts = Vec::with_capacity(N_INDICATORS);
         for (i, values) in indicators.iter().enumerate() {
             let mut ok: Vec<f64> = ok_rows.iter().map(|&r| values[r]).collect();
             if let Some(pos) = ok.iter().position(|x| !x.is_finite()) {
@@ -500,7 +640,11 @@ pub fn aggregate_cells_per_cell(
                     ),
                 });
             }
-            let s = indicator_stats(&mut ok, n_failed, limit_values[i], rule);
+            let s = indicator_stats(&mut ok, n_failed, limit_values[i], rule, level);
+            ci[i][0].push(s.rule_lo);
+            ci[i][1].push(s.rule_hi);
+            ind_verdicts[i].push(s.verdict.as_str().to_string());
+            verdicts.push(s.verdict);
             for (k, v) in [
                 s.mean,
                 s.std,
@@ -538,6 +682,7 @@ pub fn aggregate_cells_per_cell(
         safe.push(gu < 1.0);
         gov_name.push(INDICATORS[gi].to_string());
         gov_util.push(gu);
+        cell_verdicts.push(Verdict::combine(verdicts).as_str().to_string());
     }
 
     let mut out = Table::new();
@@ -563,6 +708,175 @@ pub fn aggregate_cells_per_cell(
     push(&mut out, "safe", ColumnData::Bool(safe))?;
     push(&mut out, "governing_indicator", ColumnData::Str(gov_name))?;
     push(&mut out, "governing_utilisation", ColumnData::F64(gov_util))?;
+    let suffix = rule_interval_suffix(rule);
+    for ((name, [lo, hi]), v) in INDICATORS.iter().zip(ci).zip(ind_verdicts) {
+        if let Some(q) = suffix {
+            push(&mut out, format!("{name}_{q}_lo"), ColumnData::F64(lo))?;
+            push(&mut out, format!("{name}_{q}_hi"), ColumnData::F64(hi))?;
+        }
+        push(&mut out, format!("{name}_verdict"), ColumnData::Str(v))?;
+    }
+    push(&mut out, "verdict", ColumnData::Str(cell_verdicts))?;
+    Ok(out)
+}
+
+// ---------------------------------------------------------------------------
+// Reliability: extreme-value fits of the per-run maxima
+// ---------------------------------------------------------------------------
+
+/// Per-indicator columns of [`reliability_table`] after the key columns,
+/// all F64.
+const RELIABILITY_F64: [&str; 22] = [
+    "limit",
+    "exceed",
+    "exceed_lo",
+    "exceed_hi",
+    "beta_empirical",
+    "pf_resolved_min",
+    "gumbel_mu",
+    "gumbel_sigma",
+    "gumbel_ad",
+    "gumbel_pf",
+    "gumbel_beta",
+    "gev_mu",
+    "gev_sigma",
+    "gev_xi",
+    "gev_mu_se",
+    "gev_sigma_se",
+    "gev_xi_se",
+    "gev_ad",
+    "gev_pf",
+    "gev_beta",
+    "gumbel_log_lik",
+    "gev_log_lik",
+];
+
+/// Whether a fitted P_f is within what `n` samples resolve: `"sample"`
+/// when P_f ≥ 1/n (an exceedance is expected among the samples), `"model
+/// estimate"` below (the fit's tail beyond the data), empty when NaN.
+fn pf_basis(pf: f64, n: usize) -> String {
+    if pf.is_nan() || n == 0 {
+        String::new()
+    } else if pf >= 1.0 / n as f64 {
+        "sample".into()
+    } else {
+        "model estimate".into()
+    }
+}
+
+/// Reliability of every (cell, indicator) from a samples table (as for
+/// [`aggregate_cells_at`]): one row per cell and indicator, sorted by cell
+/// then [`INDICATORS`] order. Columns: `cell` (U64), the coordinates,
+/// `indicator` (Str), `n_ok`, `n_failed` (U64), then (F64) `limit`;
+/// `exceed` = P(max > limit) over the ok samples, `exceed_lo`, `exceed_hi`
+/// its Wilson interval at `level`, `beta_empirical` = −Φ⁻¹(exceed);
+/// `pf_resolved_min` = 1/n_ok, the smallest probability the samples
+/// resolve; the Gumbel fit by maximum likelihood (`gumbel_mu`,
+/// `gumbel_sigma` in the indicator's unit), its Anderson–Darling A²
+/// (`gumbel_ad`; misfit at 5 % when A²(1 + 0.2/√n) > 0.757), `gumbel_pf`
+/// = P(max > limit) of the fit, `gumbel_beta` = −Φ⁻¹(gumbel_pf); the GEV
+/// fit likewise (`gev_mu`, `gev_sigma`, `gev_xi`, their standard errors
+/// `_se`, `gev_ad`, `gev_pf`, `gev_beta`); the maximised log-likelihoods
+/// (`gumbel_log_lik`, `gev_log_lik`: twice their difference is the
+/// likelihood-ratio statistic of ξ = 0, χ²₁ with 3.84 at 5 %); then
+/// `gumbel_pf_basis`, `gev_pf_basis` (Str, see [`pf_basis`]: `sample` or
+/// `model estimate`). Fits need at least 3 ok values with spread, else NaN.
+/// Failed samples are not in the fits; `n_failed` says how many there are.
+pub fn reliability_table(
+    samples: &Table,
+    limits_of: &dyn Fn(u64) -> Vec<(String, f64)>,
+    level: f64,
+) -> Result<Table, AggregateError> {
+    samples.validate().map_err(table_err)?;
+    validate_confidence(level)?;
+    let cell = u64_col(samples, "cell")?;
+    let status = str_col(samples, "status")?;
+    let values: Vec<&[f64]> = INDICATORS
+        .iter()
+        .map(|n| f64_col(samples, n))
+        .collect::<Result<_, _>>()?;
+    let coords = coordinate_columns(samples)?;
+    let mut groups: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for (row, &c) in cell.iter().enumerate() {
+        groups.entry(c).or_default().push(row);
+    }
+    let z = two_sided_z(level);
+    let mut rep_rows = Vec::new();
+    let (mut cells_out, mut names, mut n_ok_col, mut n_failed_col) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); RELIABILITY_F64.len()];
+    let (mut gum_basis, mut gev_basis) = (Vec::new(), Vec::new());
+    for (&c, rows) in &groups {
+        let limit_values = resolve_limits(&limits_of(c))?;
+        let ok_rows: Vec<usize> = rows
+            .iter()
+            .copied()
+            .filter(|&r| status[r] == "ok")
+            .collect();
+        for (i, v) in values.iter().enumerate() {
+            let x: Vec<f64> = ok_rows.iter().map(|&r| v[r]).collect();
+            let limit = limit_values[i];
+            let n = x.len();
+            let above = x.iter().filter(|&&v| v > limit).count();
+            let exceed = if n == 0 {
+                f64::NAN
+            } else {
+                above as f64 / n as f64
+            };
+            let (lo, hi) = wilson_interval(above as u64, n as u64, z);
+            let gum = fit_gumbel(&x);
+            let gev = fit_gev(&x);
+            let (gum_pf, gev_pf) = (gum.exceedance(limit), gev.exceedance(limit));
+            let row = [
+                limit,
+                exceed,
+                lo,
+                hi,
+                reliability_index(exceed),
+                if n == 0 { f64::NAN } else { 1.0 / n as f64 },
+                gum.mu,
+                gum.sigma,
+                anderson_darling(&x, &gum),
+                gum_pf,
+                reliability_index(gum_pf),
+                gev.mu,
+                gev.sigma,
+                gev.xi,
+                gev.se[0],
+                gev.se[1],
+                gev.se[2],
+                anderson_darling(&x, &gev),
+                gev_pf,
+                reliability_index(gev_pf),
+                gum.log_lik,
+                gev.log_lik,
+            ];
+            for (col, v) in cols.iter_mut().zip(row) {
+                col.push(v);
+            }
+            gum_basis.push(pf_basis(gum_pf, n));
+            gev_basis.push(pf_basis(gev_pf, n));
+            rep_rows.push(rows[0]);
+            cells_out.push(c);
+            names.push(INDICATORS[i].to_string());
+            n_ok_col.push(n as u64);
+            n_failed_col.push((rows.len() - n) as u64);
+        }
+    }
+    let mut out = Table::new();
+    push(&mut out, "cell", ColumnData::U64(cells_out))?;
+    for name in &coords {
+        let col = samples.column(name).expect("coordinate column exists");
+        push(&mut out, name, take(col, &rep_rows))?;
+    }
+    push(&mut out, "indicator", ColumnData::Str(names))?;
+    push(&mut out, "n_ok", ColumnData::U64(n_ok_col))?;
+    push(&mut out, "n_failed", ColumnData::U64(n_failed_col))?;
+    for (name, col) in RELIABILITY_F64.iter().zip(cols) {
+        push(&mut out, *name, ColumnData::F64(col))?;
+    }
+    push(&mut out, "gumbel_pf_basis", ColumnData::Str(gum_basis))?;
+    push(&mut out, "gev_pf_basis", ColumnData::Str(gev_basis))?;
     Ok(out)
 }
 
@@ -589,7 +903,13 @@ pub fn aggregate_cells_per_cell(
 /// * `note` (Str): `"all speeds safe"`, `"even the lowest speed is unsafe"`,
 ///   `"safe again at <v> m/s (not credited)"` when a higher speed is safe
 ///   again, `"<k> failed samples at <v> m/s"` for the governing cell; joined
-///   by `"; "`, empty when there is nothing to say.
+///   by `"; "`, empty when there is nothing to say; plus `"built on
+///   undecided cells at <v>, … m/s"` when a cell the limit rests on (every
+///   speed up to the first unsafe one) has the verdict `undecided`;
+/// * `limit_verdict`, `next_verdict`, `limit_decided`,
+///   `max_decided_safe_speed_mps`: the confidence of the limit (the cells'
+///   `verdict` column; without one, the point verdict `safe`), see
+///   docs/DESIGN.md §10.3.
 ///
 /// Refuses non-finite speeds and two cells with the same coordinates.
 pub fn speed_limit_table(cells: &Table) -> Result<Table, AggregateError> {
@@ -602,6 +922,7 @@ pub fn speed_limit_table(cells: &Table) -> Result<Table, AggregateError> {
         None => None,
         Some(_) => Some(u64_col(cells, "n_failed")?),
     };
+    let verdict = cell_verdicts(cells, safe)?;
     let group_cols = ordered_group_columns(cells, &["speed_mps"])?;
     if let Some(r) = speed.iter().position(|v| !v.is_finite()) {
         return Err(AggregateError::BadValue {
@@ -617,6 +938,7 @@ pub fn speed_limit_table(cells: &Table) -> Result<Table, AggregateError> {
     let mut names = Vec::with_capacity(groups.len());
     let mut utils = Vec::with_capacity(groups.len());
     let mut notes = Vec::with_capacity(groups.len());
+    let mut conf = LimitConfidence::default();
     for (key, mut rows) in groups {
         rows.sort_by(|&a, &b| speed[a].total_cmp(&speed[b]));
         if let Some(w) = rows.windows(2).find(|w| speed[w[0]] == speed[w[1]]) {
@@ -667,6 +989,7 @@ pub fn speed_limit_table(cells: &Table) -> Result<Table, AggregateError> {
                 fmt_num(speed[gov_row])
             ));
         }
+        conf.push(&rows, first_unsafe, speed, &verdict, &mut note);
         names.push(gov_name[gov_row].clone());
         utils.push(gov_util[gov_row]);
         notes.push(note.join("; "));
@@ -681,8 +1004,109 @@ pub fn speed_limit_table(cells: &Table) -> Result<Table, AggregateError> {
     push(&mut out, "next_speed_mps", ColumnData::F64(next))?;
     push(&mut out, "governing_indicator", ColumnData::Str(names))?;
     push(&mut out, "governing_utilisation", ColumnData::F64(utils))?;
+    conf.write(&mut out)?;
     push(&mut out, "note", ColumnData::Str(notes))?;
     Ok(out)
+}
+
+/// The cells' `verdict` column, or, in a table without one, the point
+/// verdict `safe` as `safe`/`unsafe`.
+fn cell_verdicts(cells: &Table, safe: &[bool]) -> Result<Vec<Verdict>, AggregateError> {
+    match cells.column("verdict") {
+        None => Ok(safe
+            .iter()
+            .map(|&s| if s { Verdict::Safe } else { Verdict::Unsafe })
+            .collect()),
+        Some(_) => str_col(cells, "verdict")?
+            .iter()
+            .enumerate()
+            .map(|(r, v)| {
+                Verdict::parse(v).ok_or_else(|| AggregateError::BadValue {
+                    column: "verdict".into(),
+                    detail: format!("row {r}: {v:?} is not safe, unsafe or undecided"),
+                })
+            })
+            .collect(),
+    }
+}
+
+/// The confidence columns of a speed-limit table (docs/DESIGN.md §7,
+/// "Confidence"), built group by group.
+#[derive(Default)]
+struct LimitConfidence {
+    limit_verdict: Vec<String>,
+    next_verdict: Vec<String>,
+    decided: Vec<bool>,
+    decided_speed: Vec<f64>,
+}
+
+impl LimitConfidence {
+    /// One group: `rows` sorted by speed, `first_unsafe` the position of the
+    /// first cell whose point verdict is unsafe. The limit rests on the
+    /// cells up to and including the first unsafe one; the undecided ones
+    /// among them are named in `note`.
+    fn push(
+        &mut self,
+        rows: &[usize],
+        first_unsafe: Option<usize>,
+        speed: &[f64],
+        verdict: &[Verdict],
+        note: &mut Vec<String>,
+    ) {
+        let at_limit = match first_unsafe {
+            None => Some(rows[rows.len() - 1]),
+            Some(0) => None,
+            Some(i) => Some(rows[i - 1]),
+        };
+        self.limit_verdict.push(
+            at_limit
+                .map(|r| verdict[r].as_str().to_string())
+                .unwrap_or_default(),
+        );
+        self.next_verdict.push(
+            first_unsafe
+                .map(|i| verdict[rows[i]].as_str().to_string())
+                .unwrap_or_default(),
+        );
+        let basis = &rows[..first_unsafe.map(|i| i + 1).unwrap_or(rows.len())];
+        let undecided: Vec<String> = basis
+            .iter()
+            .filter(|&&r| verdict[r] == Verdict::Undecided)
+            .map(|&r| fmt_num(speed[r]))
+            .collect();
+        self.decided.push(undecided.is_empty());
+        if !undecided.is_empty() {
+            note.push(format!(
+                "built on undecided cells at {} m/s",
+                undecided.join(", ")
+            ));
+        }
+        let n_safe = rows
+            .iter()
+            .take_while(|&&r| verdict[r] == Verdict::Safe)
+            .count();
+        self.decided_speed.push(if n_safe == 0 {
+            f64::NAN
+        } else {
+            speed[rows[n_safe - 1]]
+        });
+    }
+
+    /// Appends `limit_verdict`, `next_verdict` (Str: the verdicts of the
+    /// cell at the limit and of the first unsafe one; empty when there is
+    /// none), `limit_decided` (Bool: every cell the limit rests on is
+    /// decided) and `max_decided_safe_speed_mps` (m/s: the highest speed
+    /// with every speed up to it decided safe; NaN when the lowest is not).
+    fn write(self, out: &mut Table) -> Result<(), AggregateError> {
+        push(out, "limit_verdict", ColumnData::Str(self.limit_verdict))?;
+        push(out, "next_verdict", ColumnData::Str(self.next_verdict))?;
+        push(out, "limit_decided", ColumnData::Bool(self.decided))?;
+        push(
+            out,
+            "max_decided_safe_speed_mps",
+            ColumnData::F64(self.decided_speed),
+        )
+    }
 }
 
 /// A readable Markdown rendering of a [`speed_limit_table`]: `# title` (when
@@ -704,6 +1128,17 @@ pub fn speed_limits_markdown(table: &Table, rule: SafetyRule, title: &str) -> St
          PGA in g, mean wind speed Ū(10) in m/s.\n",
         rule.sentence()
     );
+    if table.column("limit_verdict").is_some() {
+        md.push_str(
+            "Every cell verdict carries its confidence (docs/DESIGN.md §7): *safe* when the \
+             upper bound of the confidence interval of the rule's statistic is below the \
+             limit, *unsafe* when its lower bound is at or above it, *undecided* otherwise, \
+             also when the cell has too few samples to resolve the bound. The verdict at \
+             limit is that of the cell at the speed limit; a limit resting on undecided \
+             cells says so in the note; the decided-safe limit counts only speeds decided \
+             safe.\n\n",
+        );
+    }
     let coords: Vec<&str> = ["support", "running"]
         .into_iter()
         .chain(
@@ -771,6 +1206,14 @@ pub fn speed_limits_markdown(table: &Table, rule: SafetyRule, title: &str) -> St
             u if u.is_nan() => "—".into(),
             u => format!("{u:.3}"),
         }));
+    }
+    if let Some(v) = strs("limit_verdict") {
+        header.push("verdict at limit".into());
+        cells.push(Box::new(move |r| v[r].clone()));
+    }
+    if let Some(v) = f64s("max_decided_safe_speed_mps") {
+        header.push("decided-safe limit (m/s)".into());
+        cells.push(Box::new(move |r| fmt_cell(v[r])));
     }
     if let Some(v) = strs("note") {
         header.push("note".into());
@@ -1635,11 +2078,17 @@ mod tests {
                 "n_failed"
             ]
         );
-        assert_eq!(names.len(), 10 + 8 * N_INDICATORS + 3);
         assert_eq!(
-            &names[names.len() - 3..],
+            names.len(),
+            10 + 8 * N_INDICATORS + 3 + 3 * N_INDICATORS + 1
+        );
+        let at = names.iter().position(|n| *n == "safe").unwrap();
+        assert_eq!(
+            &names[at..at + 3],
             &["safe", "governing_indicator", "governing_utilisation"]
         );
+        assert_eq!(names[at + 3], "bridge_vert_deflection_m_p95_lo");
+        assert_eq!(*names.last().unwrap(), "verdict");
         for sup in 0..2 {
             for wi in 0..2 {
                 for si in 0..3 {
@@ -1889,7 +2338,7 @@ mod tests {
         let cells = aggregate_cells(&empty, &limits(), rule).unwrap();
         assert_eq!(
             (cells.rows(), cells.columns.len()),
-            (0, 10 + 8 * N_INDICATORS + 3)
+            (0, 10 + 8 * N_INDICATORS + 3 + 3 * N_INDICATORS + 1)
         );
     }
 
@@ -1999,6 +2448,10 @@ mod tests {
                 "next_speed_mps",
                 "governing_indicator",
                 "governing_utilisation",
+                "limit_verdict",
+                "next_verdict",
+                "limit_decided",
+                "max_decided_safe_speed_mps",
                 "note"
             ]
         );
@@ -2050,14 +2503,14 @@ mod tests {
             "{md}"
         );
         assert!(md.contains(
-            "| support | mean wind speed Ū(10) (m/s) | speed limit (m/s) | first unsafe speed (m/s) | governing indicator | utilisation | note |"
+            "| support | mean wind speed Ū(10) (m/s) | speed limit (m/s) | first unsafe speed (m/s) | governing indicator | utilisation | verdict at limit | decided-safe limit (m/s) | note |"
         ), "{md}");
         assert!(md.contains(
-            "| rigid | 0 | 8 | 12 | bridge lateral acceleration | 1.200 | safe again at 16 m/s (not credited) |"
+            "| rigid | 0 | 8 | 12 | bridge lateral acceleration | 1.200 | safe | 8 | safe again at 16 m/s (not credited) |"
         ), "{md}");
         assert!(
             md.contains(
-                "| lrb | 0 | 12 | — | bridge lateral acceleration | 0.900 | all speeds safe |"
+                "| lrb | 0 | 12 | — | bridge lateral acceleration | 0.900 | safe | 12 | all speeds safe |"
             ),
             "{md}"
         );
@@ -2103,7 +2556,14 @@ mod tests {
         assert!(nx[0].is_nan());
         assert_eq!(gi[0], "vehicle_lat_acc_mps2");
         assert!(close(gu[0], 0.9 * 0.95125, 1e-12));
-        assert_eq!(note[0], "all speeds safe");
+        // A handful of samples cannot bound a p95 from above: every safe
+        // cell is undecided, and the limit says it rests on them.
+        assert_eq!(
+            note[0],
+            "all speeds safe; built on undecided cells at 4, 8, 12 m/s"
+        );
+        assert_eq!(str_col(&sl, "limit_verdict").unwrap()[0], "undecided");
+        assert!(sl.f64_column("max_decided_safe_speed_mps").unwrap()[0].is_nan());
         // lrb / wind: 4 safe, 8 has an errored sample (unsafe), 12 safe but
         // not credited.
         assert_eq!((sup[1].as_str(), wind[1]), ("lrb", 30.0));
@@ -2114,7 +2574,8 @@ mod tests {
         );
         assert_eq!(
             note[1],
-            "safe again at 12 m/s (not credited); 1 failed sample at 8 m/s"
+            "safe again at 12 m/s (not credited); 1 failed sample at 8 m/s; \
+             built on undecided cells at 4, 8 m/s"
         );
         // rigid / no wind: diverged samples at 4 m/s → NaN.
         assert!(ms[2].is_nan());
@@ -2123,7 +2584,9 @@ mod tests {
         assert_eq!((ms[3], nx[3]), (4.0, 8.0));
         assert_eq!(gi[3], "bridge_lat_acc_mps2");
         assert!(close(gu[3], 1.1 * 0.95125, 1e-12));
-        assert_eq!(note[3], "");
+        // Too few samples to decide either side of the limit.
+        assert_eq!(note[3], "built on undecided cells at 4, 8 m/s");
+        assert_eq!(str_col(&sl, "next_verdict").unwrap()[3], "undecided");
     }
 
     #[test]

@@ -43,6 +43,7 @@ pub mod model;
 pub mod paper_report;
 pub mod prepare;
 pub mod reduction;
+pub mod reliability;
 pub mod response;
 pub mod run;
 pub mod safety;

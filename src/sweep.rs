@@ -94,6 +94,14 @@ pub struct RawSweep {
     /// lateral acceleration p95].
     #[serde(default = "zones")]
     pub zone_indicators: Vec<String>,
+    /// Confidence level of the intervals behind every verdict, in (0, 1)
+    /// [0.95] (docs/DESIGN.md §7, "Confidence").
+    #[serde(default = "confidence")]
+    pub confidence: f64,
+}
+
+fn confidence() -> f64 {
+    crate::reliability::DEFAULT_CONFIDENCE
 }
 
 fn one() -> u64 {
@@ -185,6 +193,8 @@ pub struct SweepPlan {
     pub zone_indicators: Vec<String>,
     /// FNV-1a hash of the grid's canonical JSON.
     pub grid_hash: u64,
+    /// Confidence level of the verdicts' intervals, in (0, 1).
+    pub confidence: f64,
 }
 
 fn fnv(bytes: &[u8]) -> u64 {
@@ -519,6 +529,14 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         };
         return Err(Refusal::new("sweep.rule.fraction", fraction, detail).in_file(path));
     }
+    if aggregate::validate_confidence(s.confidence).is_err() {
+        return Err(Refusal::new(
+            "sweep.confidence",
+            s.confidence,
+            "a confidence level must lie strictly between 0 and 1 (e.g. 0.95)",
+        )
+        .in_file(path));
+    }
     Limits::resolve(1.0, &raw.limits).map_err(|r| r.in_file(path))?;
     let mut zone_seen = BTreeSet::new();
     for z in &s.zone_indicators {
@@ -675,6 +693,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         batch: s.batch,
         zone_indicators: s.zone_indicators.clone(),
         grid_hash: fnv(canonical.as_bytes()),
+        confidence: s.confidence,
     })
 }
 
@@ -1240,6 +1259,9 @@ struct ManifestIn {
     #[serde(default)]
     cell_limits: Option<Vec<CellLimitGroup>>,
     zone_indicators: Vec<String>,
+    /// Absent in manifests written before verdicts had a confidence.
+    #[serde(default = "confidence")]
+    confidence: f64,
     #[serde(default)]
     batch: Option<usize>,
     #[serde(default)]
@@ -1283,6 +1305,16 @@ fn read_manifest(dir: &Path) -> Result<(serde_json::Value, ManifestIn)> {
                 reason: format!("expected one of {}", INDICATORS.join(", ")),
             });
         }
+    }
+    if let Err(aggregate::AggregateError::BadValue { detail, .. }) =
+        aggregate::validate_confidence(m.confidence)
+    {
+        return Err(VbcvError::Invalid {
+            file: mp.clone(),
+            key: "confidence".into(),
+            value: m.confidence.to_string(),
+            reason: detail,
+        });
     }
     if let Err(aggregate::AggregateError::BadValue { detail, .. }) = m.rule.validate() {
         return Err(VbcvError::Invalid {
@@ -1354,9 +1386,11 @@ fn limits_from_manifest(m: &ManifestIn, dir: &Path) -> Result<CellLimits> {
 /// failure is blamed on `samples_file` when the table was read from one
 /// (`report`, `merge`: exit 2), else it is an internal error (the planner
 /// has checked everything it depends on).
+#[allow(clippy::too_many_arguments)]
 pub fn write_report(
     limits: &CellLimits,
     rule: SafetyRule,
+    confidence: f64,
     zone_indicators: &[String],
     samples: &Table,
     out: &Path,
@@ -1379,8 +1413,8 @@ pub fn write_report(
         }
     };
     let cells =
-        aggregate::aggregate_cells_per_cell(samples, &limits_of, rule).map_err(
-            |e| match missing.get() {
+        aggregate::aggregate_cells_at(samples, &limits_of, rule, confidence).map_err(|e| {
+            match missing.get() {
                 Some(c) => ag(aggregate::AggregateError::BadValue {
                     column: "cell".into(),
                     detail: format!(
@@ -1389,8 +1423,8 @@ pub fn write_report(
                     ),
                 }),
                 None => ag(e),
-            },
-        )?;
+            }
+        })?;
     let mut files = Vec::new();
     let w = |name: &str, r: std::result::Result<(), crate::io::table::TableError>| {
         r.map_err(|e| VbcvError::from_write(&out.join(name), e))
@@ -1400,6 +1434,12 @@ pub fn write_report(
         write_parquet(&out.join("cells.parquet"), &cells, &[]),
     )?;
     files.push("cells.parquet".to_string());
+    let rel = aggregate::reliability_table(samples, &limits_of, confidence).map_err(ag)?;
+    w(
+        "reliability.parquet",
+        write_parquet(&out.join("reliability.parquet"), &rel, &[]),
+    )?;
+    files.push("reliability.parquet".to_string());
     let limits_table = aggregate::speed_limit_table(&cells).map_err(ag)?;
     w(
         "speed_limits.csv",
@@ -1662,6 +1702,7 @@ pub fn run_prepared(
         set.extend(write_report(
             &limits,
             plan.rule,
+            plan.confidence,
             &plan.zone_indicators,
             &samples,
             staging.path(),
@@ -1682,6 +1723,7 @@ pub fn run_prepared(
         "shard": format!("{si}/{sn}"),
         "threads": opts.threads.unwrap_or_else(|| pool.current_num_threads()),
         "rule": plan.rule,
+        "confidence": plan.confidence,
         "limits": limits_json,
         "zone_indicators": plan.zone_indicators,
         "samples_in_file": samples.rows(),
@@ -1733,6 +1775,7 @@ pub fn report(dir: &Path) -> Result<Vec<PathBuf>> {
     set.extend(write_report(
         &limits,
         m.rule,
+        m.confidence,
         &m.zone_indicators,
         &samples,
         staging.path(),
@@ -1870,6 +1913,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     set.extend(write_report(
         &limits,
         m.rule,
+        m.confidence,
         &m.zone_indicators,
         &merged,
         staging.path(),
