@@ -2343,6 +2343,70 @@ mod tests {
     }
 
     #[test]
+    fn verdicts_with_confidence() {
+        // 100 samples 0.01, 0.02, …, 1.00: the p95 interval is
+        // [X₍₉₀₎, X₍₉₉₎] = [0.90, 0.99] (reliability::quantile_ci_ranks).
+        let base: Vec<f64> = (1..=100).map(|i| i as f64 / 100.0).collect();
+        let s = indicator_stats(&mut base.clone(), 0, 1.0, SafetyRule::P95BelowLimit, 0.95);
+        assert_eq!((s.rule_lo, s.rule_hi), (0.90, 0.99));
+        assert_eq!(s.verdict, Verdict::Safe);
+        let s = indicator_stats(&mut base.clone(), 0, 0.95, SafetyRule::P95BelowLimit, 0.95);
+        assert_eq!(s.verdict, Verdict::Undecided);
+        let s = indicator_stats(&mut base.clone(), 0, 0.90, SafetyRule::P95BelowLimit, 0.95);
+        assert_eq!(s.verdict, Verdict::Unsafe);
+        // One failure is a +∞ at the top, X₍₁₀₀₎: X₍₉₉₎ = 0.99 still bounds;
+        // two failures make X₍₉₉₎ = +∞, and the cell cannot be shown safe.
+        let s = indicator_stats(
+            &mut base[..99].to_vec(),
+            1,
+            1.0,
+            SafetyRule::P95BelowLimit,
+            0.95,
+        );
+        assert_eq!((s.rule_hi, s.verdict), (0.99, Verdict::Safe));
+        let s = indicator_stats(
+            &mut base[..98].to_vec(),
+            2,
+            1.0,
+            SafetyRule::P95BelowLimit,
+            0.95,
+        );
+        assert_eq!((s.rule_hi, s.verdict), (f64::INFINITY, Verdict::Undecided));
+        // 20 samples cannot bound p95 from above: NaN, undecided, however
+        // far below the limit.
+        let s = indicator_stats(
+            &mut base[..20].to_vec(),
+            0,
+            1e9,
+            SafetyRule::P95BelowLimit,
+            0.95,
+        );
+        assert!(s.rule_hi.is_nan());
+        assert_eq!(s.verdict, Verdict::Undecided);
+        // Max rule: decided by the samples themselves.
+        let s = indicator_stats(
+            &mut base[..20].to_vec(),
+            0,
+            0.5,
+            SafetyRule::MaxBelowLimit,
+            0.95,
+        );
+        assert_eq!(s.verdict, Verdict::Safe);
+        // Exceedance rule, 100 samples, 2 above 0.98: Wilson [0.0055, 0.070]
+        // straddles 5 %; 0 above a limit of 1.0: [0, 0.037] < 5 % → safe.
+        let rule = SafetyRule::ExceedanceBelow { fraction: 0.05 };
+        let s = indicator_stats(&mut base.clone(), 0, 0.98, rule, 0.95);
+        assert_eq!(s.verdict, Verdict::Undecided);
+        let s = indicator_stats(&mut base.clone(), 0, 1.0, rule, 0.95);
+        assert_eq!(s.verdict, Verdict::Safe);
+        assert!(close(s.rule_hi, 3.841_459 / 103.841_459, 1e-6));
+        use Verdict::*;
+        assert_eq!(Verdict::combine([Safe, Undecided, Safe]), Undecided);
+        assert_eq!(Verdict::combine([Safe, Undecided, Unsafe]), Unsafe);
+        assert_eq!(Verdict::combine([Safe, Safe]), Safe);
+    }
+
+    #[test]
     fn rule_serde() {
         let r: SafetyRule =
             serde_json::from_str(r#"{"rule":"exceedance-below","fraction":0.05}"#).unwrap();

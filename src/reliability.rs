@@ -146,42 +146,66 @@ fn binomial_pmf(n: usize, p: f64) -> Vec<f64> {
 
 /// 1-based ranks `(l, u)` of the order statistics that bound the
 /// `p`-quantile ξ_p of any continuous distribution from `n` samples with
-/// coverage at least `level`, equal-tailed: with B ~ Binomial(n, p),
-/// P(X₍ₗ₎ > ξ_p) = P(B ≤ l − 1) ≤ α/2 and P(X₍ᵤ₎ < ξ_p) = P(B ≥ u) ≤ α/2,
-/// α = 1 − level, l as large and u as small as these allow.
+/// coverage at least `level`. With B ~ Binomial(n, p) the tails are
+/// P(X₍ₗ₎ > ξ_p) = P(B ≤ l − 1) and P(X₍ᵤ₎ < ξ_p) = P(B ≥ u); their sum
+/// must not exceed α = 1 − level, and among the pairs that satisfy this
+/// the one with both bounds (if any has) whose tails lie nearest
+/// (α/2, α/2) in the least-squares sense is taken: the binomial is discrete, and strictly equal tails of at most
+/// α/2 each would over-cover (98 % instead of 95 % at n = 100). Either
+/// bound may be dropped (`None`, tail 0). Each one-sided claim (the
+/// quantile is below `X₍ᵤ₎`, or above `X₍ₗ₎`) therefore holds with
+/// confidence at least `level`.
 ///
-/// `None` for a bound that `n` samples cannot give: the lower one needs
-/// (1 − p)ⁿ ≤ α/2, the upper one pⁿ ≤ α/2 (for p = 0.95 at 95 %: n ≥ 72).
+/// The upper bound exists only when pⁿ ≤ α (for p = 0.95 at 95 %: n ≥ 59,
+/// Wilks' count, where the bound is the sample maximum), the lower one
+/// only when (1 − p)ⁿ ≤ α.
 pub fn quantile_ci_ranks(n: usize, p: f64, level: f64) -> (Option<usize>, Option<usize>) {
     if n == 0 || !(p > 0.0 && p < 1.0) || !(level > 0.0 && level < 1.0) {
         return (None, None);
     }
-    let half = (1.0 - level) / 2.0;
+    let alpha = 1.0 - level;
     let pmf = binomial_pmf(n, p);
-    // Lower: the largest l with P(B ≤ l − 1) ≤ α/2.
-    let mut lower = None;
+    // Lower candidates: (l, P(B ≤ l − 1)) with the tail at most α.
+    let mut lower = vec![(None, 0.0)];
     let mut cdf = 0.0;
     for l in 1..=n {
         cdf += pmf[l - 1];
-        if cdf <= half {
-            lower = Some(l);
-        } else {
+        if cdf > alpha {
             break;
         }
+        lower.push((Some(l), cdf));
     }
-    // Upper: the smallest u with P(B ≥ u) ≤ α/2 (summed from the top so the
-    // small tail keeps its precision).
-    let mut upper = None;
+    // Upper candidates: (u, P(B ≥ u)), summed from the top so the small
+    // tail keeps its precision.
+    let mut upper = vec![(None, 0.0)];
     let mut sf = 0.0;
     for u in (1..=n).rev() {
         sf += pmf[u];
-        if sf <= half {
-            upper = Some(u);
-        } else {
+        if sf > alpha {
             break;
         }
+        upper.push((Some(u), sf));
     }
-    (lower, upper)
+    let half = alpha / 2.0;
+    let mut best = ((0usize, f64::INFINITY), None, None);
+    for &(l, tl) in &lower {
+        for &(u, tu) in &upper {
+            if let (Some(l), Some(u)) = (l, u)
+                && l >= u
+            {
+                continue;
+            }
+            if tl + tu > alpha {
+                continue;
+            }
+            let missing = usize::from(l.is_none()) + usize::from(u.is_none());
+            let cost = (half - tl).powi(2) + (half - tu).powi(2);
+            if (missing, cost) < (best.0.0, best.0.1) || best.0.1.is_infinite() {
+                best = ((missing, cost), l, u);
+            }
+        }
+    }
+    (best.1, best.2)
 }
 
 /// The exact coverage P(X₍ₗ₎ ≤ ξ_p ≤ X₍ᵤ₎) = P(l ≤ B ≤ u − 1) of the
@@ -551,15 +575,22 @@ mod tests {
 
     #[test]
     fn quantile_ranks_match_the_binomial_by_hand() {
-        // n = 72 is the first count whose upper bound exists for p95 at 95 %:
-        // 0.95^72 = 0.0249 ≤ 0.025 < 0.95^71 = 0.0262.
-        assert_eq!(quantile_ci_ranks(71, 0.95, 0.95).1, None);
-        assert_eq!(quantile_ci_ranks(72, 0.95, 0.95).1, Some(72));
-        // Bin(20, 0.95): P(B ≤ 16) = 0.0159 ≤ 0.025 < P(B ≤ 17) = 0.0755.
+        // Bin(20, 0.95): P(B ≤ 16) = 0.0159, P(B ≤ 17) = 0.0755 > α; no
+        // upper bound (0.95^20 = 0.358 > α).
         assert_eq!(quantile_ci_ranks(20, 0.95, 0.95), (Some(17), None));
-        // The median of 10: P(B ≤ 1) = 11/1024 ≤ 0.025 < P(B ≤ 2) = 56/1024.
+        // Bin(100, 0.95): P(B ≤ 89) = 0.0115, P(B ≥ 99) = 0.0371: total
+        // 0.0486 ≤ 0.05 and nearer (0.025, 0.025) than (91, 100) with
+        // tails 0.0282 and 0.0059 (values from exact binomial sums).
+        assert_eq!(quantile_ci_ranks(100, 0.95, 0.95), (Some(90), Some(99)));
+        let c = quantile_ci_coverage(100, 0.95, 0.95);
+        assert!((c - 0.951_446_380_6).abs() < 1e-9, "{c}");
+        // The median of 10: P(B ≤ 1) = 11/1024 = P(B ≥ 9); P(B ≤ 2) =
+        // 56/1024 alone exceeds α.
         assert_eq!(quantile_ci_ranks(10, 0.5, 0.95), (Some(2), Some(9)));
         let c = quantile_ci_coverage(10, 0.5, 0.95);
         assert!((c - (1.0 - 22.0 / 1024.0)).abs() < 1e-12);
+        // Wilks: 59 samples give an upper bound at 95 % (0.95^59 = 0.0485).
+        assert_eq!(quantile_ci_ranks(58, 0.95, 0.95), (Some(52), None));
+        assert_eq!(quantile_ci_ranks(59, 0.95, 0.95), (Some(50), Some(59)));
     }
 }

@@ -255,6 +255,21 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["sweep.rule.fraction", "1.5"],
         ),
         Bad::new(
+            "confidence-one",
+            with_sweep("confidence = 1.0"),
+            &["sweep.confidence", "1"],
+        ),
+        Bad::new(
+            "confidence-zero",
+            with_sweep("confidence = 0.0"),
+            &["sweep.confidence", "0"],
+        ),
+        Bad::new(
+            "confidence-negative",
+            with_sweep("confidence = -0.5"),
+            &["sweep.confidence", "-0.5"],
+        ),
+        Bad::new(
             "fraction-zero",
             with_sweep("rule = { rule = \"exceedance-below\", fraction = 0.0 }"),
             &["sweep.rule.fraction", "0"],

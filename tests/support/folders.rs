@@ -65,6 +65,7 @@ pub fn is_result_file(name: &str) -> bool {
         name,
         "samples.parquet"
             | "cells.parquet"
+            | "reliability.parquet"
             | "speed_limits.md"
             | "speed_limits.csv"
             | "manifest.json"
