@@ -14,5 +14,6 @@ mod eigen_scaling;
 mod eigen_windows;
 mod elastic_contact;
 mod fe_verification;
+mod reliability_stats;
 mod similitude;
 mod track_shapes;
