@@ -5,6 +5,7 @@ use crate::error::{Refusal, Result};
 use crate::input::BridgeSpec;
 use crate::model::act_truss::{SupportType, set_lrb_dashpots};
 use crate::model::assembly::{Assembled, assemble};
+use crate::model::bearing::LrbModel;
 use crate::model::fe::FeModel;
 use crate::reduction::modal::{Direction, ModeRequest, modal_analysis};
 
@@ -17,9 +18,10 @@ pub struct PreparedBridge {
     pub assembled: Assembled,
 }
 
-/// Build and assemble a bridge. For LRB supports the bearing dashpots are
-/// set from ξ_eff at the isolated (lowest lateral) mode, found by a first
-/// modal analysis of the undamped model.
+/// Build and assemble a bridge. For equivalent-linear LRB supports the
+/// bearing dashpots are set from ξ_eff at the isolated (lowest lateral)
+/// mode, found by a first modal analysis of the undamped model; bilinear
+/// bearings carry K_u and no dashpot (their hysteresis dissipates).
 pub fn prepare_bridge(spec: &BridgeSpec) -> Result<PreparedBridge> {
     let model = match spec {
         BridgeSpec::Beam(b) => b.build(),
@@ -32,6 +34,7 @@ pub fn prepare_bridge(spec: &BridgeSpec) -> Result<PreparedBridge> {
     let mut model = model;
     if let BridgeSpec::ActTruss(p) = spec
         && p.support == SupportType::Lrb
+        && p.lrb.model == LrbModel::EquivalentLinear
     {
         let n = assembled.dof_map.len().min(20);
         let basis = modal_analysis(&model, &assembled, ModeRequest::Count(n))?;

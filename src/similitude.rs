@@ -175,10 +175,15 @@ impl Similitude {
     }
 
     /// LRB bilinear parameters: Q_d ×c_F, K_d, K_u, vertical ×c_k, D ×c_l,
-    /// rotational ×c_l³; ξ_eff is then unchanged and the dashpot
-    /// c = 2 ξ K_eff / ω scales by c_k c_t = c_c.
+    /// rotational ×c_l³, rubber height ×c_l (the shear strain is
+    /// dimensionless); ξ_eff is then unchanged and the dashpot
+    /// c = 2 ξ K_eff / ω scales by c_k c_t = c_c; the bilinear law scales
+    /// with D_y ×c_l.
     pub fn lrb(&self, p: &LrbParams) -> LrbParams {
         LrbParams {
+            model: p.model,
+            rubber_height: p.rubber_height * self.length(),
+            allowable_shear_strain: p.allowable_shear_strain,
             characteristic_strength: p.characteristic_strength * self.force(),
             post_yield_stiffness: p.post_yield_stiffness * self.stiffness(),
             elastic_stiffness: p.elastic_stiffness * self.stiffness(),

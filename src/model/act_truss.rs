@@ -28,7 +28,8 @@ use serde::{Deserialize, Serialize};
 
 use super::bearing::LrbParams;
 use super::fe::{
-    DampingAnchor, Element, ElementKind, FeModel, Material, Rail, RailSide, Section, Support,
+    BearingLink, DampingAnchor, Element, ElementKind, FeModel, Material, Rail, RailSide, Section,
+    Support,
 };
 use crate::error::Refusal;
 
@@ -422,6 +423,21 @@ impl ActTrussParams {
         b.m.rails
             .sort_by_key(|rl| (rl.line, rl.side == RailSide::Right));
         b.m.midspan_nodes = midspan.to_vec();
+        // The chord of each line: the truss ends over the bearings (or
+        // column tops), interpolated across to the line's track centre,
+        // each end with weight ½ (the mid-span node is at L/2).
+        b.m.chord_supports = (1..=2u32)
+            .map(|line| {
+                let zl = p.line_centre_z(line);
+                let s = (zl - zt[0]) / (zt[1] - zt[0]);
+                let mut w = Vec::new();
+                for i in [0usize, np] {
+                    w.push((bot[0][i], 0.5 * (1.0 - s)));
+                    w.push((bot[1][i], 0.5 * s));
+                }
+                w
+            })
+            .collect();
         // Main trusses.
         for t in 0..2 {
             for i in 0..np {
@@ -492,9 +508,12 @@ impl ActTrussParams {
                     "column",
                 );
                 if p.support == SupportType::Lrb {
-                    let e = p.lrb.equivalent();
-                    let k_h = e.effective_stiffness;
+                    let k_h = p.lrb.linear_horizontal_stiffness();
                     let kr = p.lrb.rotational_stiffness;
+                    b.m.bearings.push(BearingLink {
+                        element: b.m.elements.len(),
+                        params: p.lrb,
+                    });
                     b.m.elements.push(Element {
                         nodes: [head, bot[t][i]],
                         kind: ElementKind::Link {

@@ -5,10 +5,10 @@ use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::bearing::{LrbParams, equivalent_dashpot};
+use super::bearing::{LrbModel, LrbParams, equivalent_dashpot};
 use super::fe::{
-    DOF_NAMES, DampingAnchor, Element, ElementKind, FeModel, LumpedMass, Material, Node, Rail,
-    RailSide, Section, Support,
+    BearingLink, DOF_NAMES, DampingAnchor, Element, ElementKind, FeModel, LumpedMass, Material,
+    Node, Rail, RailSide, Section, Support,
 };
 use crate::error::Refusal;
 
@@ -111,12 +111,14 @@ pub struct ExplicitLink {
     /// Damping for the six DOFs (N·s/m, N·m·s/rad).
     #[serde(default)]
     pub damping: [f64; 6],
-    /// An LRB: equivalent linear stiffness in x and z and the vertical
-    /// stiffness; its dashpot is set at `lrb_frequency_hz`.
+    /// An LRB: its vertical and rotational stiffness, and horizontally
+    /// K_u with the bilinear hysteretic law (`model = "bilinear"`, the
+    /// default) or K_eff with a dashpot set at `lrb_frequency_hz`
+    /// (`model = "equivalent-linear"`).
     #[serde(default)]
     pub lrb: Option<LrbParams>,
     /// Frequency (Hz) at which the LRB dashpot gives ξ_eff (required with
-    /// `lrb`).
+    /// an equivalent-linear `lrb`, unused by the bilinear one).
     #[serde(default)]
     pub lrb_frequency_hz: Option<f64>,
 }
@@ -377,28 +379,36 @@ impl ExplicitModel {
             }
             if let Some(lrb) = &l.lrb {
                 lrb.validate(&k("lrb"))?;
-                let f = l.lrb_frequency_hz.ok_or_else(|| {
-                    Refusal::new(
-                        k("lrb_frequency_hz"),
-                        "missing",
-                        "an LRB link needs the frequency (Hz) at which its dashpot gives ξ_eff",
-                    )
-                })?;
-                pos(k("lrb_frequency_hz"), f)?;
-                let e = lrb.equivalent();
-                stiffness[0] = e.effective_stiffness;
-                stiffness[2] = e.effective_stiffness;
+                stiffness[0] = lrb.linear_horizontal_stiffness();
+                stiffness[2] = lrb.linear_horizontal_stiffness();
                 stiffness[1] = lrb.vertical_stiffness;
                 for k in &mut stiffness[3..] {
                     *k = lrb.rotational_stiffness;
                 }
-                let c = equivalent_dashpot(
-                    e.effective_stiffness,
-                    e.effective_damping_ratio,
-                    2.0 * std::f64::consts::PI * f,
-                );
-                damping[0] += c;
-                damping[2] += c;
+                m.bearings.push(BearingLink {
+                    element: m.elements.len(),
+                    params: *lrb,
+                });
+                if lrb.model == LrbModel::EquivalentLinear {
+                    // The bilinear hysteresis dissipates by itself: no
+                    // dashpot, no frequency.
+                    let f = l.lrb_frequency_hz.ok_or_else(|| {
+                        Refusal::new(
+                            k("lrb_frequency_hz"),
+                            "missing",
+                            "an equivalent-linear LRB link needs the frequency (Hz) at which its dashpot gives ξ_eff",
+                        )
+                    })?;
+                    pos(k("lrb_frequency_hz"), f)?;
+                    let e = lrb.equivalent();
+                    let c = equivalent_dashpot(
+                        e.effective_stiffness,
+                        e.effective_damping_ratio,
+                        2.0 * std::f64::consts::PI * f,
+                    );
+                    damping[0] += c;
+                    damping[2] += c;
+                }
             }
             m.elements.push(Element {
                 nodes: [a, b],

@@ -166,6 +166,29 @@ pub struct FeModel {
     pub damping_ratio: f64,
     /// Rayleigh damping: how the two anchor frequencies are chosen.
     pub damping_anchor: DampingAnchor,
+    /// The lead rubber bearing links (docs/DESIGN.md §3.1): their
+    /// deformation is the `bearing_disp_m` indicator; with
+    /// `model = "bilinear"` their horizontal force follows the hysteretic
+    /// law, the link carrying K_u in the assembled (linear) model.
+    pub bearings: Vec<BearingLink>,
+    /// Per line (index = line − 1): the support points of the span's chord
+    /// as (node, weight); Σ w·u(node) is the chord's displacement under
+    /// the mid-span reference node (the straight line through the truss
+    /// ends over the bearings or column tops), subtracted from the
+    /// mid-span displacement to give the span's own deflection
+    /// (docs/DESIGN.md §6). Empty: the supports do not move (the
+    /// deflection is the absolute displacement).
+    pub chord_supports: Vec<Vec<(usize, f64)>>,
+}
+
+/// A lead rubber bearing link; the deformation is that of node 2 relative
+/// to node 1 in global x and z.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BearingLink {
+    /// Index into [`FeModel::elements`] (a [`ElementKind::Link`]).
+    pub element: usize,
+    /// The bearing's parameters and model.
+    pub params: super::bearing::LrbParams,
 }
 
 /// How the two anchor frequencies of Rayleigh damping are chosen.

@@ -87,6 +87,9 @@ pub struct BridgeModal {
     /// deck (or on an approach transition) gets its rows from the Hermite
     /// functions directly.
     contact_templates: Vec<ContactTemplate>,
+    /// The bearings and the spans' chord supports (docs/DESIGN.md §5, §6);
+    /// None when there are neither.
+    pub support: Option<super::bearings::SupportModal>,
 }
 
 /// The generalised contact rows of one line's rail elements, precomputed.
@@ -762,9 +765,15 @@ pub fn bridge_modal(
             participation[slot][s] = (0..n).map(|i| basis.shapes[(i, s)] * mr[i]).sum();
         }
     }
-    let residual = if residual {
-        let solver = SpdSolver::factor(a.stiffness.as_ref())
-            .map_err(|_| crate::reduction::modal::diagnose_mechanism(model, a))?;
+    let solver = if residual {
+        Some(
+            SpdSolver::factor(a.stiffness.as_ref())
+                .map_err(|_| crate::reduction::modal::diagnose_mechanism(model, a))?,
+        )
+    } else {
+        None
+    };
+    let residual = if let Some(solver) = &solver {
         let nj = interface_eqs.len();
         let mut g = vec![0.0; nj * nj];
         let mut rhs = vec![0.0; n];
@@ -811,6 +820,17 @@ pub fn bridge_modal(
         out
     };
     let phi_gen = combine_rows(&rows, k);
+    let support = super::bearings::SupportModal::build(
+        model,
+        a,
+        basis,
+        solver.as_ref(),
+        &super::bearings::InterfaceView {
+            interface_eqs: &interface_eqs,
+            defs: &defs,
+            phi_gen: &phi_gen,
+        },
+    );
     // C⁻¹ G_r C⁻ᵀ: rows, then columns.
     let residual_gen = residual.map(|g| {
         let nj = interface_eqs.len();
@@ -848,6 +868,7 @@ pub fn bridge_modal(
         residual_gen,
         compliance: std::sync::OnceLock::new(),
         contact_templates,
+        support,
     })
 }
 
@@ -976,10 +997,24 @@ impl EnvironmentInput for Calm {
 pub struct StepOutput {
     /// Time (s).
     pub t: f64,
-    /// Mid-span vertical displacement of each line (m, up).
+    /// Mid-span vertical displacement of each line relative to the ground
+    /// (m, up).
     pub midspan_vert_disp: Vec<f64>,
-    /// Mid-span lateral displacement of each line (m).
+    /// Mid-span lateral displacement of each line relative to the ground
+    /// (m).
     pub midspan_lat_disp: Vec<f64>,
+    /// The span's own vertical deflection at mid-span of each line: the
+    /// displacement relative to the chord through the line's support
+    /// points (m, docs/DESIGN.md §6).
+    pub midspan_vert_defl: Vec<f64>,
+    /// The span's own lateral deflection at mid-span of each line (m).
+    pub midspan_lat_defl: Vec<f64>,
+    /// Each bearing's horizontal deformation (x, z), upper node relative
+    /// to its column top (m); empty on rigid supports.
+    pub bearing_deformation: Vec<[f64; 2]>,
+    /// Each bilinear bearing's horizontal force (x, z) on its upper node's
+    /// support (N); NaN for a linear link.
+    pub bearing_force: Vec<[f64; 2]>,
     /// Mid-span absolute vertical acceleration of each line (m/s²).
     pub midspan_vert_acc: Vec<f64>,
     /// Mid-span absolute lateral acceleration of each line (m/s²).
@@ -1456,6 +1491,14 @@ pub struct CoupledStepper {
     /// None when the line has no rail.
     deck: Vec<Option<(f64, f64)>>,
     out: StepOutput,
+    /// The bearings' state and iteration (docs/DESIGN.md §5), with the
+    /// modal load of their pseudo-forces (empty without bilinear
+    /// bearings), the state saved at the start of a step for the
+    /// iteration's re-solves, and the first failure to converge.
+    support: Option<super::bearings::SupportStepper>,
+    bearing_load: Vec<f64>,
+    saved: Vec<Vec<f64>>,
+    bearing_failure: Option<(f64, String)>,
 }
 
 /// The rail displacement weights at x of one rail of a line, into `out`
@@ -1678,6 +1721,17 @@ impl CoupledStepper {
                 })
                 .collect(),
             out: StepOutput::default(),
+            support: br
+                .support
+                .as_ref()
+                .map(|sm| super::bearings::SupportStepper::new(sm, nm, &br.omega, &br.damping)),
+            bearing_load: if br.support.as_ref().is_some_and(|s| s.has_hysteresis()) {
+                vec![0.0; k]
+            } else {
+                Vec::new()
+            },
+            saved: Vec::new(),
+            bearing_failure: None,
         }
     }
 
@@ -1721,6 +1775,12 @@ impl CoupledStepper {
     /// A state that is not finite, or so large that no physical response
     /// can be meant (|x| > 1e30 in m, rad or modal units), is divergence.
     fn check(&self, t: f64) -> Option<RunStatus> {
+        if let Some((tf, reason)) = &self.bearing_failure {
+            return Some(RunStatus::Diverged {
+                t: *tf,
+                reason: reason.clone(),
+            });
+        }
         const HUGE: f64 = 1e30;
         let bad = |x: &f64| !x.is_finite() || x.abs() > HUGE;
         let nonfinite = self.q.iter().chain(self.qa.iter()).any(|x| !x.is_finite())
@@ -1739,8 +1799,117 @@ impl CoupledStepper {
         })
     }
 
-    /// Advance to time t (or, with `stat`, solve the static state at t).
+    /// Advance to time t (or, with `stat`, solve the static state at t),
+    /// iterating the coupled step on the bilinear bearings' pseudo-forces
+    /// until they converge (docs/DESIGN.md §5; `super::bearings`).
     fn step(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        track: &dyn TrackInput,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+    ) {
+        let Some(sm) = p.bridge.support.as_ref() else {
+            return self.step_once(p, track, env, t, stat);
+        };
+        let Some(mut sup) = self.support.take() else {
+            return self.step_once(p, track, env, t, stat);
+        };
+        let hysteretic = !self.bearing_load.is_empty();
+        if hysteretic {
+            sup.predict(sm, &mut self.bearing_load);
+            self.save_state();
+        }
+        loop {
+            self.step_once(p, track, env, t, stat);
+            sup.observe(sm, &self.q, &self.grow, &self.f);
+            if !hysteretic || sup.update(sm, stat, &mut self.bearing_load) {
+                break;
+            }
+            if sup.iterations >= super::bearings::BEARING_MAX_ITERATIONS {
+                if self.bearing_failure.is_none() {
+                    self.bearing_failure = Some((
+                        t,
+                        format!(
+                            "the bearing iteration did not converge in {} solves (residual {:.3e} Q_d)",
+                            sup.iterations, sup.residual
+                        ),
+                    ));
+                }
+                break;
+            }
+            self.restore_state();
+        }
+        sup.commit();
+        // Outputs: the absolute mid-span displacement gains its residual
+        // part under the bearing pseudo-forces; the deflection is taken
+        // against the chord.
+        let o = &mut self.out;
+        for l in 0..o.midspan_vert_disp.len() {
+            let corr = sup.midspan_correction(sm, l);
+            o.midspan_vert_disp[l] += corr[0];
+            o.midspan_lat_disp[l] += corr[1];
+            let chord = sup.chord(sm, l).unwrap_or([0.0; 2]);
+            o.midspan_vert_defl[l] = o.midspan_vert_disp[l] - chord[0];
+            o.midspan_lat_defl[l] = o.midspan_lat_disp[l] - chord[1];
+        }
+        o.bearing_deformation.clear();
+        o.bearing_force.clear();
+        for b in 0..sm.bearing_count() {
+            o.bearing_deformation.push(sup.bearing_deformation(b));
+            o.bearing_force.push(sup.bearing_force(b));
+        }
+        self.support = Some(sup);
+    }
+
+    /// Keep the state at the start of a step, for the bearing iteration.
+    fn save_state(&mut self) {
+        let mut i = 0;
+        let mut put = |saved: &mut Vec<Vec<f64>>, x: &[f64]| {
+            if saved.len() <= i {
+                saved.push(Vec::new());
+            }
+            saved[i].clear();
+            saved[i].extend_from_slice(x);
+            i += 1;
+        };
+        put(&mut self.saved, &self.q);
+        put(&mut self.saved, &self.qd);
+        put(&mut self.saved, &self.qa);
+        for vi in 0..self.v.len() {
+            for x in [
+                &self.v[vi],
+                &self.vd[vi],
+                &self.va[vi],
+                &self.w[vi],
+                &self.wd[vi],
+                &self.wa[vi],
+            ] {
+                put(&mut self.saved, x);
+            }
+        }
+    }
+
+    /// Return to the state kept by [`Self::save_state`].
+    fn restore_state(&mut self) {
+        let s = &self.saved;
+        self.q.copy_from_slice(&s[0]);
+        self.qd.copy_from_slice(&s[1]);
+        self.qa.copy_from_slice(&s[2]);
+        for vi in 0..self.v.len() {
+            let o = 3 + 6 * vi;
+            self.v[vi].copy_from_slice(&s[o]);
+            self.vd[vi].copy_from_slice(&s[o + 1]);
+            self.va[vi].copy_from_slice(&s[o + 2]);
+            self.w[vi].copy_from_slice(&s[o + 3]);
+            self.wd[vi].copy_from_slice(&s[o + 4]);
+            self.wa[vi].copy_from_slice(&s[o + 5]);
+        }
+    }
+
+    /// One solve of the coupled step equations.
+    fn step_once(
         &mut self,
         p: &CoupledProblem<'_>,
         track: &dyn TrackInput,
@@ -1803,6 +1972,12 @@ impl CoupledStepper {
                 bs += w * w * q0[s];
             }
             self.b[s] = bs;
+        }
+        if !self.bearing_load.is_empty() {
+            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
+            for s in 0..k {
+                self.b[s] += self.bearing_load[s];
+            }
         }
         if !stat {
             env.add_bridge_modal_force(t, &mut self.b);
@@ -2340,6 +2515,8 @@ impl CoupledStepper {
         let lines = p.model.midspan_nodes.len();
         o.midspan_vert_disp.resize(lines, 0.0);
         o.midspan_lat_disp.resize(lines, 0.0);
+        o.midspan_vert_defl.resize(lines, 0.0);
+        o.midspan_lat_defl.resize(lines, 0.0);
         o.midspan_vert_acc.resize(lines, 0.0);
         o.midspan_lat_acc.resize(lines, 0.0);
         for (l, &node) in p.model.midspan_nodes.iter().enumerate() {
@@ -2365,9 +2542,11 @@ impl CoupledStepper {
                     }
                 }
                 if slot == 0 {
+                    o.midspan_vert_defl[l] = u;
                     o.midspan_vert_disp[l] = u;
                     o.midspan_vert_acc[l] = acc + ag[0];
                 } else {
+                    o.midspan_lat_defl[l] = u;
                     o.midspan_lat_disp[l] = u;
                     o.midspan_lat_acc[l] = acc + ag[1];
                 }

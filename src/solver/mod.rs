@@ -1,5 +1,6 @@
 //! Time integration: Newmark-β coefficients and the coupled
 //! vehicle–bridge stepper.
 
+pub mod bearings;
 pub mod coupled;
 pub mod newmark;
