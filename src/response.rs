@@ -26,9 +26,11 @@ impl Recorder for HistoryRecorder {
 /// The approach and the run-up before it are thus never judged.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Envelope {
-    /// max |mid-span vertical displacement| over all lines (m).
+    /// max |mid-span vertical deflection| over all lines: the span's own,
+    /// relative to the chord through its support points (m,
+    /// docs/DESIGN.md §6).
     pub bridge_vert_deflection_m: f64,
-    /// max |mid-span lateral displacement| (m).
+    /// max |mid-span lateral deflection| relative to the chord (m).
     pub bridge_lat_deflection_m: f64,
     /// max |mid-span vertical acceleration| (m/s², absolute).
     pub bridge_vert_acc_mps2: f64,
@@ -52,6 +54,14 @@ pub struct Envelope {
     /// Δ_l/Δ_l,lim). Above 1 both limits are exceeded at the same instant
     /// on the same wheelset (dimensionless).
     pub geometric_derailment_utilisation: f64,
+    /// max |mid-span vertical displacement| relative to the ground (m):
+    /// the deflection plus the supports' motion.
+    pub bridge_vert_displacement_abs_m: f64,
+    /// max |mid-span lateral displacement| relative to the ground (m).
+    pub bridge_lat_displacement_abs_m: f64,
+    /// The largest horizontal bearing deformation |δ| over the bearings
+    /// and the run (m); None on rigid supports.
+    pub bearing_disp_m: Option<f64>,
 }
 
 /// Where and when the geometric derailment utilisation peaked.
@@ -90,11 +100,21 @@ fn upd(m: &mut f64, v: f64) {
 impl Recorder for EnvelopeRecorder {
     fn record(&mut self, o: &StepOutput) {
         let e = &mut self.envelope;
-        for v in &o.midspan_vert_disp {
+        for v in &o.midspan_vert_defl {
             upd(&mut e.bridge_vert_deflection_m, *v);
         }
-        for v in &o.midspan_lat_disp {
+        for v in &o.midspan_lat_defl {
             upd(&mut e.bridge_lat_deflection_m, *v);
+        }
+        for v in &o.midspan_vert_disp {
+            upd(&mut e.bridge_vert_displacement_abs_m, *v);
+        }
+        for v in &o.midspan_lat_disp {
+            upd(&mut e.bridge_lat_displacement_abs_m, *v);
+        }
+        for d in &o.bearing_deformation {
+            let m = e.bearing_disp_m.get_or_insert(0.0);
+            upd(m, d[0].hypot(d[1]));
         }
         for v in &o.midspan_vert_acc {
             upd(&mut e.bridge_vert_acc_mps2, *v);

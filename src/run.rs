@@ -447,6 +447,36 @@ pub fn execute(
     })
 }
 
+/// The LRB displacement capacity t_r·γ_a of a case's bearings (m), the
+/// limit `bearing_disp_m` is compared with (docs/DESIGN.md §6); None on
+/// rigid supports.
+pub fn bearing_capacity(case: &Case) -> Option<f64> {
+    match &case.bridge {
+        crate::input::BridgeSpec::ActTruss(p)
+            if p.support == crate::model::act_truss::SupportType::Lrb =>
+        {
+            Some(p.lrb.displacement_capacity())
+        }
+        crate::input::BridgeSpec::Explicit(e) => e
+            .links
+            .iter()
+            .filter_map(|l| l.lrb.map(|b| b.displacement_capacity()))
+            .reduce(f64::min),
+        _ => None,
+    }
+}
+
+fn bearing_model(case: &Case) -> Option<&'static str> {
+    match &case.bridge {
+        crate::input::BridgeSpec::ActTruss(p)
+            if p.support == crate::model::act_truss::SupportType::Lrb =>
+        {
+            Some(p.lrb.model.name())
+        }
+        _ => None,
+    }
+}
+
 /// The `summary.json` document of a run.
 pub fn summary_json(case: &Case, setup: &RunSetup, r: &RunResult) -> serde_json::Value {
     use serde_json::json;
@@ -477,6 +507,13 @@ pub fn summary_json(case: &Case, setup: &RunSetup, r: &RunResult) -> serde_json:
         "indicators": ind,
         "limits": lim,
         "verdict": ver,
+        "response": {
+            "bridge_vert_displacement_abs_m": r.envelope.bridge_vert_displacement_abs_m,
+            "bridge_lat_displacement_abs_m": r.envelope.bridge_lat_displacement_abs_m,
+            "bearing_disp_m": r.envelope.bearing_disp_m,
+            "bearing_disp_capacity_m": bearing_capacity(case),
+            "bearing_model": bearing_model(case),
+        },
         "wheel_rail_simultaneous": {
             "t_s": r.worst_simultaneous.t,
             "wheelset": r.worst_simultaneous.wheelset,

@@ -810,7 +810,28 @@ fn schema(plan: &SweepPlan) -> Vec<(String, ColumnKind)> {
     for i in INDICATORS {
         s.push((i.to_string(), ColumnKind::F64));
     }
+    for i in EXTRA_COLUMNS {
+        s.push((i.to_string(), ColumnKind::F64));
+    }
     s
+}
+
+/// Response columns of `samples.parquet` after the indicators, not judged
+/// (docs/DESIGN.md §10.1): the mid-span displacements relative to the
+/// ground and the largest bearing deformation (NaN on rigid supports:
+/// tables hold no nulls).
+pub const EXTRA_COLUMNS: [&str; 3] = [
+    "bridge_vert_displacement_abs_m",
+    "bridge_lat_displacement_abs_m",
+    "bearing_disp_m",
+];
+
+fn extra_values(e: &crate::response::Envelope) -> [f64; 3] {
+    [
+        e.bridge_vert_displacement_abs_m,
+        e.bridge_lat_displacement_abs_m,
+        e.bearing_disp_m.unwrap_or(f64::NAN),
+    ]
 }
 
 /// One sample's row values, in schema order (after the fixed columns).
@@ -820,6 +841,7 @@ struct Row {
     status: String,
     reason: String,
     values: [f64; N_INDICATORS],
+    extra: [f64; 3],
 }
 
 fn cell_coord_values(cell: &Cell) -> (f64, f64, f64, String, String, Vec<Coord>) {
@@ -872,6 +894,7 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
         vals.push(Coord::Text(r.status.clone()));
         vals.push(Coord::Text(r.reason.clone()));
         vals.extend(r.values.iter().map(|v| Coord::Num(*v)));
+        vals.extend(r.extra.iter().map(|v| Coord::Num(*v)));
         let mut it = cols.iter_mut();
         for v in [r.cell, r.sample, plan.seed] {
             if let Some(ColumnData::U64(c)) = it.next() {
@@ -924,6 +947,7 @@ fn run_sample(
                 status: "ok".into(),
                 reason: String::new(),
                 values: r.envelope.values(),
+                extra: extra_values(&r.envelope),
             },
             RunStatus::Diverged { t, reason } => Row {
                 cell: cell.index,
@@ -931,6 +955,7 @@ fn run_sample(
                 status: "diverged".into(),
                 reason: format!("at t = {t:.4} s: {reason}"),
                 values: nan,
+                extra: [f64::NAN; 3],
             },
         },
         Err(e) => Row {
@@ -939,6 +964,7 @@ fn run_sample(
             status: "error".into(),
             reason: e.to_string(),
             values: nan,
+            extra: [f64::NAN; 3],
         },
     }
 }

@@ -75,6 +75,16 @@ pub fn history_table(steps: &[StepOutput], loaded_line: usize, vehicles: usize) 
         )?;
         push(
             &mut t,
+            format!("line{}_midspan_vert_defl_m", li + 1),
+            col(&|s| s.midspan_vert_defl[li]),
+        )?;
+        push(
+            &mut t,
+            format!("line{}_midspan_lat_defl_m", li + 1),
+            col(&|s| s.midspan_lat_defl[li]),
+        )?;
+        push(
+            &mut t,
             format!("line{}_midspan_vert_acc_mps2", li + 1),
             col(&|s| s.midspan_vert_acc[li]),
         )?;
@@ -83,6 +93,24 @@ pub fn history_table(steps: &[StepOutput], loaded_line: usize, vehicles: usize) 
             format!("line{}_midspan_lat_acc_mps2", li + 1),
             col(&|s| s.midspan_lat_acc[li]),
         )?;
+    }
+    let bearings = steps
+        .first()
+        .map(|s| s.bearing_deformation.len())
+        .unwrap_or(0);
+    for b in 0..bearings {
+        for (c, axis) in ["x", "z"].iter().enumerate() {
+            push(
+                &mut t,
+                format!("bearing{}_disp_{axis}_m", b + 1),
+                col(&|s| s.bearing_deformation[b][c]),
+            )?;
+            push(
+                &mut t,
+                format!("bearing{}_force_{axis}_n", b + 1),
+                col(&|s| s.bearing_force[b][c]),
+            )?;
+        }
     }
     for v in 0..vehicles {
         push(
