@@ -47,5 +47,39 @@ pub fn prepare_bridge(spec: &BridgeSpec) -> Result<PreparedBridge> {
         set_lrb_dashpots(&mut model, &p.lrb, omega);
         assembled = assemble(&model)?;
     }
+    if model
+        .bearings
+        .iter()
+        .any(|b| b.params.model == LrbModel::Bilinear)
+    {
+        let n = assembled.dof_map.len().min(20);
+        let basis = modal_analysis(&model, &assembled, ModeRequest::Count(n))?;
+        exclude_bearings_from_rayleigh(&mut model, basis.rayleigh.1);
+        assembled = assemble(&model)?;
+    }
     Ok(PreparedBridge { model, assembled })
+}
+
+/// Take the bilinear bearings out of the stiffness-proportional Rayleigh
+/// damping (docs/DESIGN.md §3.1): each gets a horizontal dashpot −β K_u
+/// that cancels the β K_u the Rayleigh matrix αM + βK gives its link, so
+/// the bearing's damping is its hysteresis alone. Left in, β K_u (about
+/// 10 kN·s/m for the default bearing) acts after yield as well, as a
+/// viscous force of up to ~15 % of Q_d — the known problem of
+/// initial-stiffness Rayleigh damping in isolated structures (Ryan and
+/// Polanco 2008). The off-diagonal modal terms are applied as the other
+/// bearing dashpots' are (§3.3).
+pub fn exclude_bearings_from_rayleigh(model: &mut FeModel, beta: f64) {
+    for b in &model.bearings {
+        if b.params.model != LrbModel::Bilinear {
+            continue;
+        }
+        let k = b.params.linear_horizontal_stiffness();
+        if let Some(crate::model::fe::ElementKind::Link { damping, .. }) =
+            model.elements.get_mut(b.element).map(|e| &mut e.kind)
+        {
+            damping[0] = -beta * k;
+            damping[2] = -beta * k;
+        }
+    }
 }

@@ -22,8 +22,6 @@ use vbcv::solver::coupled::{
 };
 use vbcv::solver::newmark::Newmark;
 
-const G: f64 = 9.80665;
-
 /// Lateral ground acceleration as a function of time.
 struct Ground<'a>(&'a dyn Fn(f64) -> f64);
 
@@ -155,6 +153,7 @@ fn osc(p: &LrbParams, mass: f64) -> Oscillator {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn mass_on_bilinear_bearing_matches_event_located_reference() {
     let p = LrbParams::default();
     let mass = 1.0e5;
@@ -164,8 +163,8 @@ fn mass_on_bilinear_bearing_matches_event_located_reference() {
     let breaks_h: Vec<f64> = Vec::new();
     let r_h = osc(&p, mass).integrate(&harmonic, t_h, &breaks_h, &[]);
     // El Centro, 0.35 g, the first 12 s.
-    let rec_path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
+    let rec_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
     let gm = read_at2(&rec_path)
         .expect("El Centro")
         .scaled_to_pga(0.35)
@@ -176,7 +175,12 @@ fn mass_on_bilinear_bearing_matches_event_located_reference() {
         .map(|i| i as f64 * gm.dt)
         .collect();
     let r_e = osc(&p, mass).integrate(&elcentro, t_e, &breaks_e, &[]);
-    assert!(r_h.events > 10 && r_e.events > 10, "{} {}", r_h.events, r_e.events);
+    assert!(
+        r_h.events > 10 && r_e.events > 10,
+        "{} {}",
+        r_h.events,
+        r_e.events
+    );
     assert!(r_e.peak_deformation > 5.0 * p.law().yield_displacement());
     let mut table = Vec::new();
     for (name, ag, t_end, r) in [
@@ -214,5 +218,165 @@ fn mass_on_bilinear_bearing_matches_event_located_reference() {
     // harmonic case, 2.05 for El Centro's energy).
     for (name, q, order) in table {
         assert!(order > 1.7, "{name} measure {q}: order {order:.2}");
+    }
+}
+
+/// The act-truss on LRB under El Centro (lateral) with one vehicle, with
+/// the given `[case.bridge.lrb]` lines.
+fn act_truss_case(lrb: &str, pga: f64, xi: f64, fmax: f64) -> vbcv::input::Case {
+    // Rayleigh ratio `xi`, modes up to `fmax` Hz.
+    let rec = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
+    let toml = format!(
+        r#"
+[case]
+name = "lrb-limits"
+[case.bridge]
+model = "act-truss"
+support = "lrb"
+damping_ratio = {xi}
+[case.bridge.lrb]
+{lrb}
+[[case.vehicles]]
+model = "container-vehicle"
+speed = 10.0
+entry_position = -10.0
+line = 1
+[case.seismic]
+record = "{}"
+pga_g = {pga}
+direction = "lateral"
+onset = "peak-on-span"
+[case.solver]
+dt = 0.002
+duration = 6.0
+max_frequency_hz = {fmax}
+"#,
+        rec.display()
+    );
+    vbcv::input::case_from_str(&toml, "t.toml").expect("case")
+}
+
+/// Run a case on a prepared bridge, keeping the history.
+fn run_on(case: &vbcv::input::Case, bridge: &vbcv::prepare::PreparedBridge) -> Vec<StepOutput> {
+    let setup = vbcv::run::setup_run(
+        case,
+        bridge,
+        vbcv::run::RunOptions {
+            residual_flexibility: true,
+        },
+    )
+    .expect("setup");
+    let key = vbcv::excitation::seeding::SampleKey {
+        base_seed: 1,
+        cell: 0,
+        sample: 0,
+    };
+    let inputs = vbcv::run::RunInputs::draw(case, bridge, &setup, key).expect("inputs");
+    let r = vbcv::run::execute(case, bridge, &setup, &inputs, true).expect("run");
+    assert_eq!(r.status, RunStatus::Ok);
+    r.history
+}
+
+/// The same bridge with every bearing a linear link of horizontal
+/// stiffness `k` (observed, no law, no dashpot), and the same Rayleigh
+/// coefficients: anchored at the frequencies the original's anchors are
+/// (its lowest and first vertical modes, on K_u bearings), so that both
+/// models carry the same damping matrix αM + βK's coefficients.
+fn linear_twin(bridge: &vbcv::prepare::PreparedBridge, k: f64) -> vbcv::prepare::PreparedBridge {
+    let mut model = bridge.model.clone();
+    let basis =
+        modal_analysis(&bridge.model, &bridge.assembled, ModeRequest::Count(20)).expect("modes");
+    let (alpha, beta) = basis.rayleigh;
+    // α = 2ξ ω_a ω_b/(ω_a + ω_b), β = 2ξ/(ω_a + ω_b): ω_a, ω_b are the
+    // roots of ω² − (2ξ/β) ω + α/β.
+    let (sum, prod) = (2.0 * model.damping_ratio / beta, alpha / beta);
+    let disc = (sum * sum - 4.0 * prod).sqrt();
+    let hz = |w: f64| w / std::f64::consts::TAU;
+    model.damping_anchor =
+        DampingAnchor::Frequencies([hz(0.5 * (sum - disc)), hz(0.5 * (sum + disc))]);
+    for b in model.bearings.iter_mut() {
+        b.params.model = vbcv::model::bearing::LrbModel::EquivalentLinear;
+        if let ElementKind::Link { stiffness, damping } = &mut model.elements[b.element].kind {
+            stiffness[0] = k;
+            stiffness[2] = k;
+            // Out of the Rayleigh damping as the bilinear bearings are.
+            damping[0] = -beta * k;
+            damping[2] = -beta * k;
+        }
+    }
+    let assembled = assemble(&model).expect("assemble");
+    vbcv::prepare::PreparedBridge { model, assembled }
+}
+
+/// max over time of |a − b| relative to max |b|, for a quantity of a step.
+fn rel_diff(a: &[StepOutput], b: &[StepOutput], f: &dyn Fn(&StepOutput) -> f64) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let peak = b.iter().map(|s| f(s).abs()).fold(0.0, f64::max);
+    let diff = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (f(x) - f(y)).abs())
+        .fold(0.0, f64::max);
+    diff / peak
+}
+
+#[test]
+fn bilinear_limits_are_the_linear_bridges_on_kd_and_ku() {
+    let p = LrbParams::default();
+    let lat_def = |s: &StepOutput| s.bearing_deformation[0][1];
+    let lat_acc = |s: &StepOutput| s.midspan_lat_acc[0];
+    let lat_disp = |s: &StepOutput| s.midspan_lat_disp[0];
+    let mut measured = Vec::new();
+    for (name, qd, k_lin, fmax) in [
+        ("Q_d -> 0", 1.0, p.post_yield_stiffness, 20.0),
+        ("Q_d -> 0", 1.0, p.post_yield_stiffness, 60.0),
+        ("Q_d never reached", 1.0e9, p.elastic_stiffness, 20.0),
+    ] {
+        let case = act_truss_case(
+            &format!("characteristic_strength = {qd:e}"),
+            0.2,
+            0.02,
+            fmax,
+        );
+        let bridge = vbcv::prepare::prepare_bridge(&case.bridge).expect("bridge");
+        assert_eq!(bridge.model.bearings.len(), 4);
+        let h_nl = run_on(&case, &bridge);
+        let h_lin = run_on(&case, &linear_twin(&bridge, k_lin));
+        let e = [
+            rel_diff(&h_nl, &h_lin, &lat_def),
+            rel_diff(&h_nl, &h_lin, &lat_acc),
+            rel_diff(&h_nl, &h_lin, &lat_disp),
+        ];
+        let peak = h_lin.iter().map(|s| lat_def(s).abs()).fold(0.0, f64::max);
+        println!(
+            "{name}, modes to {fmax} Hz: bearing deformation {:.3e}, mid-span lateral acceleration \
+             {:.3e}, lateral displacement {:.3e} (peak bearing deformation {peak:.4} m)",
+            e[0], e[1], e[2]
+        );
+        measured.push(e);
+    }
+    // Never yielding: the same linear bridge on K_u, to round-off.
+    assert!(measured[2].iter().all(|&x| x < 1e-10), "{:?}", measured[2]);
+    // Q_d → 0: the K_u modes plus the bearings' residual flexibility and
+    // pseudo-forces give the bridge on K_d. Measured (max over time of the
+    // difference, relative to the peak): modes to 20 Hz 2.4e-2, 5.2e-2,
+    // 1.7e-2; to 60 Hz 5.6e-3, 5.6e-3, 4.3e-3 — the rest is the truncated
+    // modes' inertia, which the static residual leaves out.
+    for (q, tol20, tol60) in [(0, 6e-2, 1.5e-2), (1, 1.2e-1, 1.5e-2), (2, 5e-2, 1.2e-2)] {
+        assert!(
+            measured[0][q] < tol20,
+            "20 Hz, measure {q}: {}",
+            measured[0][q]
+        );
+        assert!(
+            measured[1][q] < tol60,
+            "60 Hz, measure {q}: {}",
+            measured[1][q]
+        );
+        assert!(
+            measured[1][q] < 0.4 * measured[0][q],
+            "measure {q} must converge with modes"
+        );
     }
 }
