@@ -73,5 +73,59 @@ fn bench_coupled(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_coupled);
+/// The reference crossing on LRB supports, bilinear against
+/// equivalent-linear bearings (issue 11: at most 1.5× per step), calm and
+/// under El Centro at 0.35 g (lateral, strongest shaking on the span),
+/// where the bearings yield.
+fn bench_lrb(c: &mut Criterion) {
+    use vbcv::input::BridgeSpec;
+    use vbcv::model::act_truss::SupportType;
+    use vbcv::model::bearing::LrbModel;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let base = load_case(&root.join("grids/reference_crossing.toml")).expect("reference case");
+    let mut group = c.benchmark_group("lrb");
+    group.sample_size(20);
+    group.measurement_time(Duration::from_secs(10));
+    for seismic in [false, true] {
+        for model in [LrbModel::EquivalentLinear, LrbModel::Bilinear] {
+            let mut case = base.clone();
+            if let BridgeSpec::ActTruss(p) = &mut case.bridge {
+                p.support = SupportType::Lrb;
+                p.lrb.model = model;
+            }
+            if seismic {
+                // The record path is relative to the case file (grids/).
+                let s: vbcv::input::SeismicSpec = toml::from_str(
+                    "record = \"records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2\"\npga_g = 0.35\n\
+                     direction = \"lateral\"\nonset = \"peak-on-span\"",
+                )
+                .expect("seismic");
+                case.seismic = Some(s);
+            }
+            let bridge = prepare_bridge(&case.bridge).expect("bridge");
+            let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
+            let inputs =
+                RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+            let name = format!(
+                "reference_crossing_{}{}",
+                model.name(),
+                if seismic { "_elcentro_0.35g" } else { "" }
+            );
+            eprintln!("{name}: {} steps, {} modes", setup.steps, setup.basis.len());
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    black_box(
+                        execute(&case, &bridge, &setup, &inputs, false)
+                            .expect("runs")
+                            .envelope
+                            .bridge_lat_acc_mps2,
+                    )
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_coupled, bench_lrb);
 criterion_main!(benches);

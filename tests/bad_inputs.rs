@@ -211,6 +211,7 @@ speed = [4.0, 8.0]
 [case.bridge]
 model = "act-truss"
 support = "lrb"
+lrb = { model = "equivalent-linear" }
 
 [[case.vehicles]]
 model = "container-vehicle"
@@ -222,6 +223,61 @@ dt = 0.002
 duration = 0.5
 max_frequency_hz = 12.0
 "#;
+
+/// A one-cell LRB grid whose bearing is `LRB_LINE`.
+const BAD_LRB: &str = r#"
+[sweep]
+samples = 1
+speed = [4.0]
+
+[case.bridge]
+model = "act-truss"
+support = "lrb"
+lrb = { LRB_LINE }
+
+[[case.vehicles]]
+model = "container-vehicle"
+speed = 4.0
+entry_position = -6.0
+
+[case.solver]
+dt = 0.002
+duration = 0.5
+max_frequency_hz = 12.0
+"#;
+
+#[test]
+fn bad_bilinear_bearings_are_refused_naming_key_and_value() {
+    let g = |line: &str| BAD_LRB.replace("LRB_LINE", line);
+    let cases = vec![
+        Bad::new(
+            "lrb-qd-zero",
+            g("characteristic_strength = 0.0"),
+            &["case.bridge.lrb.characteristic_strength", "0"],
+        ),
+        Bad::new(
+            "lrb-kd-above-ku",
+            g("post_yield_stiffness = 2.0e7"),
+            &["case.bridge.lrb.elastic_stiffness", "post_yield_stiffness"],
+        ),
+        Bad::new(
+            "lrb-kd-negative",
+            g("post_yield_stiffness = -1.0"),
+            &["case.bridge.lrb.post_yield_stiffness", "-1"],
+        ),
+        Bad::new(
+            "lrb-non-finite",
+            g("elastic_stiffness = inf"),
+            &["case.bridge.lrb.elastic_stiffness", "inf"],
+        ),
+        Bad::new(
+            "lrb-unknown-model",
+            g("model = \"bouc-wen\""),
+            &["model", "bouc-wen"],
+        ),
+    ];
+    check_all(cases);
+}
 
 #[test]
 fn bad_grids_are_refused_before_anything_runs() {

@@ -299,6 +299,17 @@ fn export_model_writes_a_complete_model() {
         assert!(v.get(key).is_some(), "{key}");
     }
     assert_eq!(v["links"].as_array().expect("links").len(), 4);
+    // Each bearing's law next to its link: bilinear by default, K_u in the
+    // link's horizontal stiffness.
+    for l in v["links"].as_array().expect("links") {
+        let b = &l["bearing"];
+        assert_eq!(b["model"], "bilinear", "{l}");
+        assert_eq!(b["elastic_stiffness_K_u_n_m"], 12.0e6);
+        assert_eq!(b["post_yield_stiffness_K_d_n_m"], 1.2e6);
+        assert_eq!(b["characteristic_strength_Q_d_n"], 20.0e3);
+        assert_eq!(l["stiffness"][0], 12.0e6);
+        assert_eq!(l["stiffness"][2], 12.0e6);
+    }
     assert!(v["dofs"].as_u64().expect("dofs") > 1000);
     let e0 = &v["elements"][0];
     assert!(e0["section"].is_string() && e0["material"].is_string());

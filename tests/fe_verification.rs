@@ -441,9 +441,15 @@ fn lrb_bridge_is_isolated_and_its_dashpots_follow_the_equivalent_model() {
     )
     .expect("builds");
     let lrb = prepare_bridge(
-        &case_from_str(&act_truss("lrb"), "l.toml")
-            .expect("valid")
-            .bridge,
+        &case_from_str(
+            &act_truss("lrb").replace(
+                "support = \"lrb\"",
+                "support = \"lrb\"\n        lrb = { model = \"equivalent-linear\" }",
+            ),
+            "l.toml",
+        )
+        .expect("valid")
+        .bridge,
     )
     .expect("builds");
     let modes = |b: &vbcv::prepare::PreparedBridge| {

@@ -43,10 +43,32 @@ pub fn model_json(model: &FeModel, assembled: &Assembled) -> Value {
                 "index": i + 1, "type": "truss", "nodes": ns, "group": e.group,
                 "section": model.sections[*section].name, "material": model.materials[*material].name,
             })),
-            ElementKind::Link { stiffness, damping } => links.push(json!({
-                "index": i + 1, "nodes": ns, "group": e.group,
-                "stiffness": stiffness, "damping": damping, "dofs": DOF_NAMES,
-            })),
+            ElementKind::Link { stiffness, damping } => {
+                let mut link = json!({
+                    "index": i + 1, "nodes": ns, "group": e.group,
+                    "stiffness": stiffness, "damping": damping, "dofs": DOF_NAMES,
+                });
+                // A lead rubber bearing: its model and bilinear parameters
+                // (docs/DESIGN.md §3.1), so that another program can
+                // rebuild the hysteresis. With `bilinear` the horizontal
+                // `stiffness` is K_u and the horizontal `damping` the
+                // −β K_u that takes the bearing out of the Rayleigh
+                // damping.
+                if let Some(b) = model.bearings.iter().find(|b| b.element == i) {
+                    let p = &b.params;
+                    link["bearing"] = json!({
+                        "model": p.model.name(),
+                        "elastic_stiffness_K_u_n_m": p.elastic_stiffness,
+                        "post_yield_stiffness_K_d_n_m": p.post_yield_stiffness,
+                        "characteristic_strength_Q_d_n": p.characteristic_strength,
+                        "yield_displacement_D_y_m": p.law().yield_displacement(),
+                        "yield_surface": "circular (x, z coupled)",
+                        "design_displacement_D_m": p.design_displacement,
+                        "displacement_capacity_m": p.displacement_capacity(),
+                    });
+                }
+                links.push(link);
+            }
         }
     }
     let masses: Vec<Value> = model
@@ -84,6 +106,7 @@ pub fn model_json(model: &FeModel, assembled: &Assembled) -> Value {
         "supports": supports,
         "rails": rails,
         "midspan_nodes": model.midspan_nodes.iter().map(|&n| id(n)).collect::<Vec<_>>(),
+        "chord_supports": model.chord_supports.iter().map(|c| c.iter().map(|&(n, w)| json!({"node": id(n), "weight": w})).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "damping": {"ratio": model.damping_ratio, "anchor": model.damping_anchor},
     })
 }

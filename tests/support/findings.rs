@@ -14,8 +14,13 @@ use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
 /// 20 Hz cut-off; `support` written out when given (else the default),
 /// `extra` appended (wind, seismic).
 pub fn double_running_case(support: Option<&str>, speed: f64, extra: &str) -> String {
+    // The paper's findings are those of its equivalent linear LRB model.
     let support = support
-        .map(|s| format!("\n        support = \"{s}\""))
+        .map(|s| {
+            format!(
+                "\n        support = \"{s}\"\n        lrb = {{ model = \"equivalent-linear\" }}"
+            )
+        })
         .unwrap_or_default();
     format!(
         r#"
