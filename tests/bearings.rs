@@ -380,3 +380,317 @@ fn bilinear_limits_are_the_linear_bridges_on_kd_and_ku() {
         );
     }
 }
+
+/// The bilinear law with a circular yield surface, written again for the
+/// full-model reference: radial return from the plastic deformation `up`
+/// to the deformation `d`; (force, tangent, new up).
+fn law_again(p: &LrbParams, up: [f64; 2], d: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2], [f64; 2]) {
+    let (ku, kd, qd) = (
+        p.elastic_stiffness,
+        p.post_yield_stiffness,
+        p.characteristic_strength,
+    );
+    let k1 = ku - kd;
+    let tr = [k1 * (d[0] - up[0]), k1 * (d[1] - up[1])];
+    let nrm = (tr[0] * tr[0] + tr[1] * tr[1]).sqrt();
+    if nrm <= qd {
+        return (
+            [kd * d[0] + tr[0], kd * d[1] + tr[1]],
+            [[ku, 0.0], [0.0, ku]],
+            up,
+        );
+    }
+    let n = [tr[0] / nrm, tr[1] / nrm];
+    let s = k1 * qd / nrm;
+    let lam = (nrm - qd) / k1;
+    (
+        [kd * d[0] + qd * n[0], kd * d[1] + qd * n[1]],
+        [
+            [kd + s * (1.0 - n[0] * n[0]), -s * n[0] * n[1]],
+            [-s * n[0] * n[1], kd + s * (1.0 - n[1] * n[1])],
+        ],
+        [up[0] + lam * n[0], up[1] + lam * n[1]],
+    )
+}
+
+/// The directly assembled full FE model of the act-truss on bilinear
+/// bearings (every DOF, no modes), average-acceleration Newmark with
+/// Newton on the bearing forces: the full K (bearings at K_u), M and
+/// C = αM + βK + C_links (the bearings' −βK_u), K_eff = a₀M + a₁C + K
+/// factorised once; with X = K_eff⁻¹ Bᵀ the bearing deformations are
+/// exactly affine in the pseudo-forces r, δ = δ₀ − B X r, so Newton on r
+/// uses the exact Jacobian I + (K_t − K_u) B X. Returns per step
+/// (bearing 1 lateral deformation, mid-span line 1 absolute lateral
+/// acceleration).
+fn full_model_newton_newmark(
+    bridge: &vbcv::prepare::PreparedBridge,
+    rayleigh: (f64, f64),
+    ag: &dyn Fn(f64) -> f64,
+    dt: f64,
+    steps: usize,
+) -> Vec<(f64, f64)> {
+    use faer::sparse::{SparseColMat, Triplet};
+    use vbcv::model::assembly::sparse_mul;
+    let (model, a) = (&bridge.model, &bridge.assembled);
+    let n = a.dof_map.len();
+    let nm = Newmark::new(dt, 0.5, 0.25);
+    let (alpha, beta) = rayleigh;
+    let mut trip = Vec::new();
+    for (mat, f) in [
+        (&a.stiffness, 1.0 + nm.a1 * beta),
+        (&a.mass, nm.a0 + nm.a1 * alpha),
+        (&a.link_damping, nm.a1),
+    ] {
+        let s = mat.symbolic();
+        for j in 0..n {
+            let r = s.col_range(j);
+            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                trip.push(Triplet::new(i, j, f * v));
+            }
+        }
+    }
+    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
+    let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
+    // Bearing rows B (δ = B u), 2 per bearing.
+    let mut brows: Vec<Vec<(usize, f64)>> = Vec::new();
+    for b in &model.bearings {
+        let el = &model.elements[b.element];
+        for d in [0usize, 2] {
+            let mut row = Vec::new();
+            if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
+                row.push((e, 1.0));
+            }
+            if let Some(e) = a.dof_map.eq(el.nodes[0], d) {
+                row.push((e, -1.0));
+            }
+            brows.push(row);
+        }
+    }
+    let nb2 = brows.len();
+    let x: Vec<Vec<f64>> = brows
+        .iter()
+        .map(|row| {
+            let mut v = vec![0.0; n];
+            for &(e, w) in row {
+                v[e] += w;
+            }
+            solver.solve_in_place(&mut v);
+            v
+        })
+        .collect();
+    let bx = |i: usize, j: usize| -> f64 { brows[i].iter().map(|&(e, w)| w * x[j][e]).sum() };
+    let s_mat: Vec<f64> = (0..nb2 * nb2).map(|ij| bx(ij / nb2, ij % nb2)).collect();
+    let bu = |u: &[f64], i: usize| -> f64 { brows[i].iter().map(|&(e, w)| w * u[e]).sum() };
+    // Lateral influence vector and mid-span row.
+    let iota: Vec<f64> = a
+        .dof_map
+        .dofs
+        .iter()
+        .map(|&(_, d)| if d == 2 { 1.0 } else { 0.0 })
+        .collect();
+    let mut m_iota = vec![0.0; n];
+    sparse_mul(&a.mass, &iota, &mut m_iota);
+    let mid = a
+        .dof_map
+        .eq(model.midspan_nodes[0], 2)
+        .expect("mid-span lateral");
+    let p = model.bearings[0].params;
+    let k1 = p.elastic_stiffness - p.post_yield_stiffness;
+    let nb = nb2 / 2;
+    let mut up = vec![[0.0; 2]; nb];
+    let (mut u, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // Static start under a_g(0) (elastic bearings): K u = −M ι a_g(0).
+    {
+        let ks = vbcv::reduction::eigen::SpdSolver::factor(a.stiffness.as_ref()).expect("K");
+        for e in 0..n {
+            u[e] = -m_iota[e] * ag(0.0);
+        }
+        ks.solve_in_place(&mut u);
+    }
+    let mut out = vec![(bu(&u, 1), ag(0.0))];
+    let (mut hm, mut hc, mut rhs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut tmp, mut tmp2) = (vec![0.0; n], vec![0.0; n]);
+    for step in 1..=steps {
+        let t = step as f64 * dt;
+        for e in 0..n {
+            let (m_, c_) = nm.history(u[e], v[e], acc[e]);
+            hm[e] = m_;
+            hc[e] = c_;
+        }
+        // F + M h_m + C h_c, C = αM + βK + C_links.
+        sparse_mul(&a.mass, &hm, &mut rhs);
+        sparse_mul(&a.mass, &hc, &mut tmp);
+        sparse_mul(&a.stiffness, &hc, &mut tmp2);
+        for e in 0..n {
+            rhs[e] += alpha * tmp[e] + beta * tmp2[e] - m_iota[e] * ag(t);
+        }
+        sparse_mul(&a.link_damping, &hc, &mut tmp);
+        for e in 0..n {
+            rhs[e] += tmp[e];
+        }
+        solver.solve_in_place(&mut rhs);
+        let u0 = rhs.clone();
+        let d0: Vec<f64> = (0..nb2).map(|i| bu(&u0, i)).collect();
+        // Newton on r = f(δ) − K_u δ.
+        let mut r: Vec<f64> = (0..nb2).map(|i| -k1 * up[i / 2][i % 2]).collect();
+        let mut new_up = up.clone();
+        for it in 0..50 {
+            let d: Vec<f64> = (0..nb2)
+                .map(|i| d0[i] - (0..nb2).map(|j| s_mat[i * nb2 + j] * r[j]).sum::<f64>())
+                .collect();
+            let mut res = vec![0.0; nb2];
+            let mut jac = vec![0.0; nb2 * nb2];
+            for b in 0..nb {
+                let (f, kt, upn) = law_again(&p, up[b], [d[2 * b], d[2 * b + 1]]);
+                new_up[b] = upn;
+                for c in 0..2 {
+                    res[2 * b + c] = f[c] - p.elastic_stiffness * d[2 * b + c] - r[2 * b + c];
+                    for c2 in 0..2 {
+                        let kk = kt[c][c2] - if c == c2 { p.elastic_stiffness } else { 0.0 };
+                        for j in 0..nb2 {
+                            jac[(2 * b + c) * nb2 + j] += kk * s_mat[(2 * b + c2) * nb2 + j];
+                        }
+                    }
+                }
+            }
+            let worst = res.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if worst <= 1e-9 * p.characteristic_strength {
+                break;
+            }
+            assert!(it < 49, "full-model Newton did not converge at t = {t}");
+            for i in 0..nb2 {
+                jac[i * nb2 + i] += 1.0;
+            }
+            // Gaussian elimination (small, well conditioned).
+            let mut rhs_n = res.clone();
+            for col in 0..nb2 {
+                let piv = (col..nb2)
+                    .max_by(|&i, &j| {
+                        jac[i * nb2 + col]
+                            .abs()
+                            .total_cmp(&jac[j * nb2 + col].abs())
+                    })
+                    .expect("pivot");
+                for j in 0..nb2 {
+                    jac.swap(piv * nb2 + j, col * nb2 + j);
+                }
+                rhs_n.swap(piv, col);
+                for i in col + 1..nb2 {
+                    let f = jac[i * nb2 + col] / jac[col * nb2 + col];
+                    for j in col..nb2 {
+                        jac[i * nb2 + j] -= f * jac[col * nb2 + j];
+                    }
+                    rhs_n[i] -= f * rhs_n[col];
+                }
+            }
+            for i in (0..nb2).rev() {
+                let s: f64 = (i + 1..nb2).map(|j| jac[i * nb2 + j] * rhs_n[j]).sum();
+                rhs_n[i] = (rhs_n[i] - s) / jac[i * nb2 + i];
+            }
+            for i in 0..nb2 {
+                r[i] += rhs_n[i];
+            }
+        }
+        up = new_up;
+        // u = u₀ − X r, then Newmark's corrector.
+        for e in 0..n {
+            let un = u0[e] - (0..nb2).map(|j| x[j][e] * r[j]).sum::<f64>();
+            let (vn, an) = nm.correct(un, u[e], v[e], acc[e]);
+            u[e] = un;
+            v[e] = vn;
+            acc[e] = an;
+        }
+        out.push((bu(&u, 1), acc[mid] + ag(t)));
+    }
+    out
+}
+
+#[test]
+fn act_truss_on_bilinear_bearings_matches_the_full_fe_model() {
+    let rec_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
+    let gm0 = read_at2(&rec_path).expect("El Centro");
+    let case = act_truss_case("", 0.2, 0.02, 20.0);
+    let bridge = vbcv::prepare::prepare_bridge(&case.bridge).expect("bridge");
+    let (dt, t_end) = (0.002, 8.0);
+    let steps = (t_end / dt) as usize;
+    let mut measured = Vec::new();
+    for (pga, fmax) in [(0.2, 20.0), (0.35, 20.0), (0.35, 60.0)] {
+        let gm = gm0.scaled_to_pga(pga).expect("scale");
+        // The strongest shaking (about 2 s into the record) inside the
+        // window.
+        let ag = |t: f64| gm.at(t);
+        let basis = modal_analysis(
+            &bridge.model,
+            &bridge.assembled,
+            ModeRequest::MaxFrequency(fmax),
+        )
+        .expect("modes");
+        let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
+        let problem = CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: &modal,
+            vehicles: &[],
+            newmark: Newmark::new(dt, 0.5, 0.25),
+            steps,
+            output_every: 1,
+            approach: ApproachJoint {
+                transition: 0.0,
+                rail_bending: 0.0,
+            },
+            initial_modal_state: None,
+        };
+        let mut rec = HistoryRecorder::default();
+        let status =
+            CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(&ag), &mut rec);
+        assert_eq!(status, RunStatus::Ok);
+        let full = full_model_newton_newmark(&bridge, basis.rayleigh, &ag, dt, steps);
+        assert_eq!(full.len(), rec.steps.len());
+        let peak_d = full.iter().map(|x| x.0.abs()).fold(0.0, f64::max);
+        let peak_a = full.iter().map(|x| x.1.abs()).fold(0.0, f64::max);
+        let (mut ed, mut ea) = (0.0f64, 0.0f64);
+        for (s, f) in rec.steps.iter().zip(&full) {
+            ed = ed.max((s.bearing_deformation[0][1] - f.0).abs());
+            ea = ea.max((s.midspan_lat_acc[0] - f.1).abs());
+        }
+        let (ed, ea) = (ed / peak_d, ea / peak_a);
+        let sd = rec
+            .steps
+            .iter()
+            .map(|s| s.bearing_deformation[0][1].abs())
+            .fold(0.0, f64::max);
+        let sa = rec
+            .steps
+            .iter()
+            .map(|s| s.midspan_lat_acc[0].abs())
+            .fold(0.0, f64::max);
+        let (pd, pa) = ((sd - peak_d).abs() / peak_d, (sa - peak_a).abs() / peak_a);
+        println!(
+            "El Centro {pga} g, modes to {fmax} Hz ({} modes): history difference / peak: bearing \
+             deformation {ed:.3e}, mid-span lateral acceleration {ea:.3e}; peaks {sd:.4} vs \
+             {peak_d:.4} m ({pd:.2e}), {sa:.3} vs {peak_a:.3} m/s² ({pa:.2e})",
+            basis.len()
+        );
+        measured.push((ed, ea, pd, pa));
+    }
+    // Measured: modes to 20 Hz (the grids' cut-off) history differences
+    // 1.5 %, 1.9 % (bearing deformation) and 13.6 %, 9.1 % (acceleration:
+    // the yield corners excite modes above the cut-off); to 60 Hz at
+    // 0.35 g 0.54 % and 2.0 %.
+    for &(ed, ea, pd, pa) in &measured[..2] {
+        assert!(
+            ed < 4e-2 && ea < 0.3 && pd < 3e-2 && pa < 8e-2,
+            "20 Hz: {ed} {ea} {pd} {pa}"
+        );
+    }
+    let (ed, ea, pd, pa) = measured[2];
+    assert!(
+        ed < 1.5e-2 && ea < 5e-2 && pd < 1e-2 && pa < 1e-2,
+        "60 Hz: {ed} {ea} {pd} {pa}"
+    );
+    assert!(
+        ed < 0.4 * measured[1].0 && ea < 0.4 * measured[1].1,
+        "converges with modes"
+    );
+}
