@@ -94,11 +94,12 @@ fn bench_lrb(c: &mut Criterion) {
                 p.lrb.model = model;
             }
             if seismic {
-                // The record path is relative to the case file (grids/).
-                let s: vbcv::input::SeismicSpec = toml::from_str(
-                    "record = \"records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2\"\npga_g = 0.35\n\
-                     direction = \"lateral\"\nonset = \"peak-on-span\"",
-                )
+                // Paths are resolved when a case is loaded: give it whole.
+                let rec = root.join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
+                let s: vbcv::input::SeismicSpec = toml::from_str(&format!(
+                    "record = {:?}\npga_g = 0.35\ndirection = \"lateral\"\nonset = \"peak-on-span\"",
+                    rec.display().to_string()
+                ))
                 .expect("seismic");
                 case.seismic = Some(s);
             }
