@@ -6,10 +6,12 @@
 //! Every comparison runs both support types on the same excitation (same
 //! seed, same samples) and averages the envelope over three samples.
 //! The lateral deflection asserted on is the envelope's
-//! `bridge_lat_deflection_m`: the largest |lateral displacement| of the
-//! mid-span track-centre deck node of either line, relative to the ground
-//! (the fixed column bases), so it includes the columns' sway and, with
-//! LRB, the bearings' drift — as the paper's Table 5 deflection.
+//! `bridge_lat_displacement_abs_m`: the largest |lateral displacement| of
+//! the mid-span track-centre deck node of either line, relative to the
+//! ground (the fixed column bases), so it includes the columns' sway and,
+//! with LRB, the bearings' drift — as the paper's Table 5 deflection (the
+//! indicator `bridge_lat_deflection_m` is now the span's own deflection
+//! relative to its supports, docs/DESIGN.md §6).
 //!
 //! What reproduces with our model (measured LRB/rigid ratios, 8 m/s, seed 5,
 //! three samples): under operational wind (20 m/s) and El Centro at 0.1 g
@@ -46,7 +48,7 @@ fn ratios(label: &str, speed: f64, extra: &str) -> Ratios {
     let r = envelope(&case_at("rigid", speed, extra), 3);
     let l = envelope(&case_at("lrb", speed, extra), 3);
     let q = Ratios {
-        bridge_lat_defl: l.bridge_lat_deflection_m / r.bridge_lat_deflection_m,
+        bridge_lat_defl: l.bridge_lat_displacement_abs_m / r.bridge_lat_displacement_abs_m,
         bridge_vert_acc: l.bridge_vert_acc_mps2 / r.bridge_vert_acc_mps2,
         bridge_lat_acc: l.bridge_lat_acc_mps2 / r.bridge_lat_acc_mps2,
         vehicle_vert_acc: l.vehicle_vert_acc_mps2 / r.vehicle_vert_acc_mps2,

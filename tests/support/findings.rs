@@ -60,6 +60,7 @@ pub fn mean_envelope(toml: &str, n: u64) -> Envelope {
         let w = 1.0 / n as f64;
         acc.bridge_vert_deflection_m += e.bridge_vert_deflection_m * w;
         acc.bridge_lat_deflection_m += e.bridge_lat_deflection_m * w;
+        acc.bridge_lat_displacement_abs_m += e.bridge_lat_displacement_abs_m * w;
         acc.bridge_vert_acc_mps2 += e.bridge_vert_acc_mps2 * w;
         acc.bridge_lat_acc_mps2 += e.bridge_lat_acc_mps2 * w;
         acc.vehicle_vert_acc_mps2 += e.vehicle_vert_acc_mps2 * w;
