@@ -1,6 +1,7 @@
 //! Time integration: Newmark-β coefficients and the coupled
 //! vehicle–bridge stepper.
 
+pub mod bearings;
 pub mod coupled;
 pub mod loads;
 pub mod newmark;

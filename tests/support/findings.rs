@@ -14,8 +14,13 @@ use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
 /// 20 Hz cut-off; `support` written out when given (else the default),
 /// `extra` appended (wind, seismic).
 pub fn double_running_case(support: Option<&str>, speed: f64, extra: &str) -> String {
+    // The paper's findings are those of its equivalent linear LRB model.
     let support = support
-        .map(|s| format!("\n        support = \"{s}\""))
+        .map(|s| {
+            format!(
+                "\n        support = \"{s}\"\n        lrb = {{ model = \"equivalent-linear\" }}"
+            )
+        })
         .unwrap_or_default();
     format!(
         r#"
@@ -55,6 +60,7 @@ pub fn mean_envelope(toml: &str, n: u64) -> Envelope {
         let w = 1.0 / n as f64;
         acc.bridge_vert_deflection_m += e.bridge_vert_deflection_m * w;
         acc.bridge_lat_deflection_m += e.bridge_lat_deflection_m * w;
+        acc.bridge_lat_displacement_abs_m += e.bridge_lat_displacement_abs_m * w;
         acc.bridge_vert_acc_mps2 += e.bridge_vert_acc_mps2 * w;
         acc.bridge_lat_acc_mps2 += e.bridge_lat_acc_mps2 * w;
         acc.vehicle_vert_acc_mps2 += e.vehicle_vert_acc_mps2 * w;

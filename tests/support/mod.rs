@@ -1,6 +1,7 @@
 //! Shared by the integration tests: independent reference solutions,
 //! single-case runs, and the paper-findings cases.
 #![allow(dead_code)]
+pub mod bilinear_reference;
 pub mod cases;
 pub mod cli;
 pub mod findings;

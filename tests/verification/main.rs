@@ -7,6 +7,7 @@
 mod support;
 
 mod approach_joint;
+mod bearings;
 mod cms_vs_full;
 mod coupled_verification;
 mod damped_suspension;
