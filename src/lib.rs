@@ -35,6 +35,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod aggregate;
+pub mod convergence;
 pub mod error;
 pub mod excitation;
 pub mod input;

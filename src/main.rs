@@ -91,6 +91,22 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         sample: u64,
     },
+    /// The discretisation probe: one Monte Carlo sample run at the case's
+    /// settings, with the bridge's modal cut-off doubled and with dt
+    /// halved, and each indicator's relative change. A grid file probes
+    /// the cells a sweep probes (per distinct bridge, cut-off, dt and
+    /// contact, the fastest cell), against its `[sweep]
+    /// convergence_tolerance`.
+    #[command(
+        after_help = "Examples:\n  vbcv converge grids/all_excitations.toml\n  vbcv converge grids/nightly.toml --sample 2"
+    )]
+    Converge {
+        /// A case or grid file.
+        file: PathBuf,
+        /// Monte Carlo sample index.
+        #[arg(long, default_value_t = 0)]
+        sample: u64,
+    },
     /// Run a parametric sweep: cells × Monte Carlo samples on a thread pool,
     /// with samples.parquet, cells.parquet, speed-limit tables, safety-zone
     /// plots and a manifest.
@@ -444,6 +460,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Converge { file, sample } => converge(&file, sample),
         Command::Sweep {
             file,
             out,
@@ -581,6 +598,61 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `vbcv converge`: the probe of a case, or of the cells a grid's sweep
+/// probes.
+fn converge(file: &std::path::Path, sample: u64) -> anyhow::Result<()> {
+    use vbcv::excitation::seeding::SampleKey;
+    let text = std::fs::read_to_string(file).map_err(|source| VbcvError::Input {
+        path: file.to_path_buf(),
+        source,
+    })?;
+    let is_grid = text
+        .parse::<toml::Table>()
+        .map(|t| t.contains_key("sweep"))
+        .unwrap_or(false);
+    let t0 = std::time::Instant::now();
+    if !is_grid {
+        let case = load_case(file)?;
+        let b = prepared(&case)?;
+        let r =
+            vbcv::convergence::probe_case(&case, &b, None, SampleKey::single(case.seed, sample))
+                .map_err(|e| attach_file(e, &case))?;
+        println!("{}: sample {sample}", case.name);
+        print!("{}", r.table());
+        println!(
+            "largest change {:.2} % ({:.1} s)",
+            100.0 * r.worst(),
+            t0.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+    let plan = vbcv::sweep::plan_sweep(file)?;
+    let cases: Vec<&Case> = plan.cells.iter().map(|c| &c.case).collect();
+    for i in vbcv::convergence::probe_cells(&cases) {
+        let cell = &plan.cells[i];
+        let b = prepared(&cell.case)?;
+        let key = SampleKey {
+            base_seed: plan.seed,
+            cell: cell.index,
+            sample,
+        };
+        let r = vbcv::convergence::probe_case(&cell.case, &b, None, key)
+            .map_err(|e| attach_file(e, &cell.case))?;
+        println!("{}: {}, sample {sample}", plan.name, cell.describe());
+        print!("{}", r.table());
+        match vbcv::sweep::convergence_warning(&plan, &r) {
+            Some(w) => println!("  NOT CONVERGED: {w}"),
+            None => println!(
+                "  converged: every change within {} % (largest {:.2} %)",
+                100.0 * plan.convergence_tolerance,
+                100.0 * r.worst()
+            ),
+        }
+    }
+    println!("({:.1} s)", t0.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn parse_shard(text: &str, file: &std::path::Path) -> anyhow::Result<(usize, usize)> {

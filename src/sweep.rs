@@ -94,6 +94,11 @@ pub struct RawSweep {
     /// lateral acceleration p95].
     #[serde(default = "zones")]
     pub zone_indicators: Vec<String>,
+    /// The largest relative change of an indicator under the
+    /// discretisation probe (cut-off doubled, dt halved) that the sweep
+    /// accepts without a warning (docs/DESIGN.md §7.1) [0.02]; > 0.
+    #[serde(default = "convergence_tolerance")]
+    pub convergence_tolerance: f64,
 }
 
 fn one() -> u64 {
@@ -101,6 +106,9 @@ fn one() -> u64 {
 }
 fn batch() -> usize {
     32
+}
+fn convergence_tolerance() -> f64 {
+    crate::convergence::DEFAULT_TOLERANCE
 }
 fn zones() -> Vec<String> {
     vec!["bridge_lat_acc_mps2".into(), "vehicle_lat_acc_mps2".into()]
@@ -185,6 +193,9 @@ pub struct SweepPlan {
     pub zone_indicators: Vec<String>,
     /// FNV-1a hash of the grid's canonical JSON.
     pub grid_hash: u64,
+    /// `[sweep] convergence_tolerance`: the discretisation probe warns
+    /// above this relative change.
+    pub convergence_tolerance: f64,
 }
 
 fn fnv(bytes: &[u8]) -> u64 {
@@ -512,6 +523,14 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
     if s.batch == 0 {
         return Err(Refusal::new("sweep.batch", 0, "at least 1").in_file(path));
     }
+    if !(s.convergence_tolerance > 0.0 && s.convergence_tolerance.is_finite()) {
+        return Err(Refusal::new(
+            "sweep.convergence_tolerance",
+            s.convergence_tolerance,
+            "a relative change, > 0 and finite (e.g. 0.02 for 2 %)",
+        )
+        .in_file(path));
+    }
     if let Err(aggregate::AggregateError::BadValue { detail, .. }) = s.rule.validate() {
         let fraction = match s.rule {
             SafetyRule::ExceedanceBelow { fraction } => fraction,
@@ -675,6 +694,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         batch: s.batch,
         zone_indicators: s.zone_indicators.clone(),
         grid_hash: fnv(canonical.as_bytes()),
+        convergence_tolerance: s.convergence_tolerance,
     })
 }
 
@@ -974,6 +994,9 @@ pub struct PreparedSweep {
     pub structures_count: usize,
     /// Wall time of the set-up (s).
     pub setup_time_s: f64,
+    /// The discretisation probe of sample 0 of each probed cell
+    /// ([`convergence_probe`]), with its wall time (s).
+    pub convergence: (Vec<crate::convergence::ConvergenceReport>, f64),
 }
 
 impl std::fmt::Debug for PreparedSweep {
@@ -1133,12 +1156,75 @@ pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
             }
         })
         .collect();
-    Ok(PreparedSweep {
+    let mut prepared = PreparedSweep {
         structures_count: structures.len(),
         structures,
         warnings,
         cell_steps,
         setup_time_s: t0.elapsed().as_secs_f64(),
+        convergence: (Vec::new(), 0.0),
+    };
+    let t1 = std::time::Instant::now();
+    let probes = convergence_probe(plan, &prepared, 0)?;
+    for r in &probes {
+        if let Some(w) = convergence_warning(plan, r) {
+            prepared.warnings.push(w);
+        }
+    }
+    prepared.convergence = (probes, t1.elapsed().as_secs_f64());
+    Ok(prepared)
+}
+
+/// The discretisation probe of a sweep (docs/DESIGN.md §7.1): sample
+/// `sample` of each cell [`crate::convergence::probe_cells`] picks (per
+/// distinct bridge, cut-off, dt and contact, the most demanding cell), run
+/// at its settings on the sweep's shared modal reduction, with the cut-off
+/// doubled and with dt halved.
+pub fn convergence_probe(
+    plan: &SweepPlan,
+    prepared: &PreparedSweep,
+    sample: u64,
+) -> Result<Vec<crate::convergence::ConvergenceReport>> {
+    let cases: Vec<&Case> = plan.cells.iter().map(|c| &c.case).collect();
+    crate::convergence::probe_cells(&cases)
+        .into_iter()
+        .map(|i| {
+            let cell = &plan.cells[i];
+            let (bridge, basis, modal) = &prepared.structures[&structure_key(&cell.case)];
+            let key = SampleKey {
+                base_seed: plan.seed,
+                cell: cell.index,
+                sample,
+            };
+            crate::convergence::probe_case(
+                &cell.case,
+                bridge,
+                Some((basis.clone(), modal.clone())),
+                key,
+            )
+            .map_err(|e| model_error(plan, cell, e))
+        })
+        .collect()
+}
+
+/// The warning for a probe whose changes exceed the plan's
+/// `convergence_tolerance`, None when it is within.
+pub fn convergence_warning(
+    plan: &SweepPlan,
+    r: &crate::convergence::ConvergenceReport,
+) -> Option<String> {
+    let tol = plan.convergence_tolerance;
+    let ex = r.exceedances(tol);
+    let cell = plan.cells.iter().find(|c| c.index == r.cell)?;
+    (!ex.is_empty()).then(|| {
+        format!(
+            "discretisation not converged to {} % in {}, sample {}: {}; refine case.solver.max_frequency_hz or dt (vbcv converge {})",
+            100.0 * tol,
+            cell.describe(),
+            r.sample,
+            ex.join("; "),
+            plan.file.display()
+        )
     })
 }
 
@@ -1695,6 +1781,12 @@ pub fn run_prepared(
     if let Some(cl) = cell_limits {
         manifest["cell_limits"] = cl;
     }
+    manifest["convergence"] = serde_json::json!({
+        "tolerance": plan.convergence_tolerance,
+        "wall_time_s": prepared.convergence.1,
+        "probes": prepared.convergence.0.iter().map(|r| r.to_json()).collect::<Vec<_>>(),
+        "not_converged": prepared.convergence.0.iter().any(|r| !r.exceedances(plan.convergence_tolerance).is_empty()),
+    });
     let files = commit_set(staging, manifest, set)?;
     let _ = std::fs::remove_dir_all(&parts_dir);
     drop(lock);

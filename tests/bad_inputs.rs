@@ -260,6 +260,26 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["sweep.rule.fraction", "0"],
         ),
         Bad::new(
+            "tolerance-zero",
+            with_sweep("convergence_tolerance = 0.0"),
+            &["sweep.convergence_tolerance", "0"],
+        ),
+        Bad::new(
+            "tolerance-negative",
+            with_sweep("convergence_tolerance = -0.02"),
+            &["sweep.convergence_tolerance", "-0.02"],
+        ),
+        Bad::new(
+            "tolerance-nan",
+            with_sweep("convergence_tolerance = nan"),
+            &["sweep.convergence_tolerance", "NaN"],
+        ),
+        Bad::new(
+            "tolerance-infinite",
+            with_sweep("convergence_tolerance = inf"),
+            &["sweep.convergence_tolerance", "inf"],
+        ),
+        Bad::new(
             "unknown-rule",
             with_sweep("rule = { rule = \"mean-below-limit\" }"),
             &["mean-below-limit"],

@@ -261,6 +261,7 @@ fn every_subcommand_has_help_with_an_example() {
         "run",
         "excitation",
         "sweep",
+        "converge",
         "merge",
         "report",
         "similitude",

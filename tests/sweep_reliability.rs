@@ -85,6 +85,28 @@ fn thread_count_and_sharding_do_not_change_the_results() {
     run_sweep(&plan, &opts(&d.join("s1"), 1, (1, 2))).expect("shard 1");
     merge(&[d.join("s1"), d.join("s0")], &d.join("merged")).expect("merge");
     assert_eq!(hash(&d.join("merged")), hash(&d.join("t1")));
+    // The discretisation probe: one cell per structure (rigid, LRB), the
+    // fastest, in the manifest (and carried into the merged one).
+    for dir in ["t1", "merged"] {
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(dir).join("manifest.json")).expect("manifest"),
+        )
+        .expect("json");
+        let c = &m["convergence"];
+        assert_eq!(c["tolerance"], 0.02, "{dir}");
+        let probes = c["probes"].as_array().expect("probes");
+        assert_eq!(probes.len(), 2, "{dir}");
+        for p in probes {
+            let cell = p["cell"].as_u64().expect("cell") as usize;
+            assert_eq!(plan.cells[cell].case.vehicles[0].speed, 10.0);
+            assert_eq!(p["runs"].as_array().expect("runs").len(), 3);
+            let ch = &p["indicators"]["bridge_vert_acc_mps2"]["change_dt_halved"];
+            assert!(
+                ch.as_f64().is_some_and(|v| v.is_finite() && v >= 0.0),
+                "{p}"
+            );
+        }
+    }
     // Merging a shard twice is refused.
     assert!(merge(&[d.join("s0"), d.join("s0")], &d.join("bad")).is_err());
     // The samples differ from each other (the seeds work) and are all ok.
