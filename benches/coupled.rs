@@ -1,7 +1,10 @@
 //! Coupled-run benchmark (issue: coupled simulation): the reference
 //! crossing (two container vehicles, double running at 20 m/s, the whole
 //! crossing, dt = 1 ms) on one core, and the cost per step against the
-//! number of retained bridge modes (50, 100, 200).
+//! number of retained bridge modes (50, 100, 200); and the wheel–rail
+//! contact: the kinematic against the elastic one per step, at the
+//! sweeps' settings (modes to 20 Hz, dt = 1 ms, every excitation but the
+//! earthquake).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -66,6 +69,43 @@ fn bench_coupled(c: &mut Criterion) {
                         .expect("runs")
                         .envelope
                         .bridge_vert_acc_mps2,
+                )
+            })
+        });
+    }
+    group.finish();
+    bench_contact(c);
+}
+
+/// Kinematic against elastic contact, the same crossing and draws: 2000
+/// steps each (the per-step cost is the time / 2000).
+fn bench_contact(c: &mut Criterion) {
+    use vbcv::input::ContactModel;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/quick.toml");
+    let plan = vbcv::sweep::plan_sweep(&path).expect("quick grid");
+    let mut case = plan.cells.last().expect("a cell").case.clone();
+    case.solver.max_frequency_hz = 20.0;
+    case.solver.dt = 1.0e-3;
+    case.solver.duration = Some(2.0);
+    let bridge = prepare_bridge(&case.bridge).expect("bridge");
+    let mut group = c.benchmark_group("contact");
+    group.sample_size(20);
+    group.measurement_time(Duration::from_secs(10));
+    for (name, contact) in [
+        ("kinematic", ContactModel::Kinematic),
+        ("elastic", ContactModel::Elastic),
+    ] {
+        case.solver.contact = contact;
+        let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
+        let inputs =
+            RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+        group.bench_function(format!("steps_2000_{name}"), |b| {
+            b.iter(|| {
+                black_box(
+                    execute(&case, &bridge, &setup, &inputs, false)
+                        .expect("runs")
+                        .envelope
+                        .wheel_load_reduction,
                 )
             })
         });

@@ -314,6 +314,12 @@ fn indicator_stats(
     }
 }
 
+/// Whether an indicator is not computed in a cell: NaN in every one of its
+/// (at least one) ok samples.
+fn not_computed(ok: &[f64]) -> bool {
+    !ok.is_empty() && ok.iter().all(|x| x.is_nan())
+}
+
 /// NaN-last comparison key (NaN compares below everything).
 fn nan_low(x: f64) -> f64 {
     if x.is_nan() { f64::NEG_INFINITY } else { x }
@@ -491,6 +497,16 @@ pub fn aggregate_cells_per_cell(
         let mut best: Option<(usize, f64, f64)> = None;
         for (i, values) in indicators.iter().enumerate() {
             let mut ok: Vec<f64> = ok_rows.iter().map(|&r| values[r]).collect();
+            if not_computed(&ok) {
+                // NaN in every ok sample: an indicator the run does not
+                // compute (the kinematic contact's wheel–rail relative
+                // displacements, docs/DESIGN.md §3.3): NaN statistics, not
+                // judged.
+                for k in 0..8 {
+                    stats[i * 8 + k].push(f64::NAN);
+                }
+                continue;
+            }
             if let Some(pos) = ok.iter().position(|x| !x.is_finite()) {
                 return Err(AggregateError::BadValue {
                     column: INDICATORS[i].into(),

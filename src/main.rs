@@ -435,7 +435,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     name,
                     v.value,
                     v.limit,
-                    if v.ok { "ok" } else { "EXCEEDED" }
+                    if v.value.is_nan() {
+                        "not computed"
+                    } else if v.ok {
+                        "ok"
+                    } else {
+                        "EXCEEDED"
+                    }
                 );
             }
             for f in files {

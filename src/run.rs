@@ -100,6 +100,38 @@ pub fn elastic_contact(
     }
 }
 
+/// Whether the elastic contact's wheelsets, of highest contact frequency
+/// `fc` (Hz), can run at the case's dt (docs/DESIGN.md §3.3): either dt
+/// resolves their vibration on the contact springs (at least 10 steps per
+/// period), or that vibration lies well above everything that excites it
+/// — at least 4 × the highest of the retained bridge modes
+/// (`highest_mode_hz`) and the track's highest excitation frequency
+/// v/λ_min — so that its response is quasi-static and Newmark's rule,
+/// whose forced response below the contact frequency is accurate at any
+/// step, carries it without resolving it. In between, the step would
+/// distort a resonant response: refused, naming `case.solver.contact`.
+pub fn contact_step_check(case: &Case, fc: f64, highest_mode_hz: f64) -> Result<()> {
+    let dt = case.solver.dt;
+    let speed = case.vehicles.iter().map(|v| v.speed).fold(0.0, f64::max);
+    let track_hz = case
+        .track
+        .as_ref()
+        .map_or(0.0, |t| speed / t.band_wavelength_m[0]);
+    let excited = highest_mode_hz.max(track_hz);
+    if dt * fc <= 0.1 || fc >= 4.0 * excited {
+        return Ok(());
+    }
+    Err(Refusal::new(
+        "case.solver.contact",
+        "\"elastic\"",
+        format!(
+            "the wheelsets vibrate on their contact springs at {fc:.1} Hz: dt = {dt} s does not resolve that (it needs dt ≤ {:.2e} s) and it is not far enough above the excitation (modes and track up to {excited:.1} Hz; it must be ≥ 4 × that) to be carried quasi-statically; lower dt, retain fewer modes (case.solver.max_frequency_hz) or use contact = \"kinematic\"",
+            0.1 / fc
+        ),
+    )
+    .in_file(&case.source))
+}
+
 /// The modal reduction of a bridge for a case's mode request: done once per
 /// distinct structure and shared by every cell and sample that uses it.
 pub fn structural_setup(
@@ -192,17 +224,8 @@ pub fn setup_run_shared(
                 .in_file(&case.source));
             }
             matrices = elastic_vehicle(&matrices, &v.model, &s.elastic, v.speed);
-            if let Some(fc) = matrices.contact_frequency_hz()
-                && s.dt > 0.1 / fc
-            {
-                warnings.push(format!(
-                    "vehicle {}: dt = {} s gives only {:.1} steps per period of the wheelsets on their contact springs ({:.0} Hz); the contact vibration (wheel unloading) is filtered; suggested dt ≤ {:.2e} s",
-                    i + 1,
-                    s.dt,
-                    1.0 / (fc * s.dt),
-                    fc,
-                    0.05 / fc
-                ));
+            if let Some(fc) = matrices.contact_frequency_hz() {
+                contact_step_check(case, fc, w_max / (2.0 * std::f64::consts::PI))?;
             }
         }
         let sign = match v.direction {
@@ -531,6 +554,12 @@ pub struct RunInputs {
     wind: Option<WindLoads>,
     /// Modal state (q, q̇, q̈) of the bridge at t = 0 after the wind pre-run.
     pub initial_modal_state: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Whether the track is a simulated (band-limited) profile only,
+    /// evaluated at the wheels by cubic interpolation
+    /// ([`crate::excitation::track::RailProfiles::smooth_value`]); with a
+    /// prescribed `profile_csv` or shapes (which may hold steps) it is
+    /// interpolated linearly, as given.
+    smooth_track: bool,
 }
 
 impl RunInputs {
@@ -572,6 +601,7 @@ impl RunInputs {
                 sample: None,
                 wind: None,
                 initial_modal_state: None,
+                smooth_track: false,
             });
         }
         let mut geometry = ExcitationGeometry::from_case(case)?;
@@ -588,6 +618,10 @@ impl RunInputs {
             sample: Some(sample),
             wind,
             initial_modal_state,
+            smooth_track: case
+                .track
+                .as_ref()
+                .is_some_and(|t| t.profile_csv.is_none() && t.shapes.is_empty()),
         })
     }
 }
@@ -775,37 +809,20 @@ impl crate::solver::coupled::TrackInput for RunInputs {
             RailProfile::LeftLateral,
             RailProfile::RightLateral,
         ]
-        .map(|which| p.value(which, x))
+        .map(|which| {
+            if self.smooth_track {
+                p.smooth_value(which, x)
+            } else {
+                p.value(which, x)
+            }
+        })
     }
     fn vertical(&self, line: u32, side: crate::model::fe::RailSide, x: f64) -> f64 {
-        use crate::excitation::track::RailProfile;
-        let Some(s) = &self.sample else { return 0.0 };
-        let Some(p) = s.rails.get(line as usize - 1) else {
-            return 0.0;
-        };
-        p.value(
-            if side == crate::model::fe::RailSide::Left {
-                RailProfile::LeftVertical
-            } else {
-                RailProfile::RightVertical
-            },
-            x,
-        )
+        // As `rails` evaluates them (one interpolation rule).
+        self.rails(line, x)[usize::from(side != crate::model::fe::RailSide::Left)]
     }
     fn lateral(&self, line: u32, side: crate::model::fe::RailSide, x: f64) -> f64 {
-        use crate::excitation::track::RailProfile;
-        let Some(s) = &self.sample else { return 0.0 };
-        let Some(p) = s.rails.get(line as usize - 1) else {
-            return 0.0;
-        };
-        p.value(
-            if side == crate::model::fe::RailSide::Left {
-                RailProfile::LeftLateral
-            } else {
-                RailProfile::RightLateral
-            },
-            x,
-        )
+        self.rails(line, x)[2 + usize::from(side != crate::model::fe::RailSide::Left)]
     }
     /// The wheelsets of one bogie share the leading wheelset's draw
     /// ([`crate::excitation::hunting::acting_draw`]) and each follows the

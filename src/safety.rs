@@ -177,7 +177,10 @@ pub struct IndicatorVerdict {
     pub limit: f64,
     /// value / limit.
     pub utilisation: f64,
-    /// value ≤ limit (NaN fails).
+    /// value ≤ limit; a NaN value is an indicator the run does not compute
+    /// (the kinematic contact's wheel–rail relative displacements and the
+    /// geometric criterion built on them, docs/DESIGN.md §3.3): not
+    /// judged, so ok (a diverged run is judged by its status).
     pub ok: bool,
 }
 
@@ -199,7 +202,7 @@ pub fn verdicts(env: &Envelope, limits: &Limits) -> (Vec<(&'static str, Indicato
                     value: v,
                     limit: l,
                     utilisation: v / l,
-                    ok: v <= l,
+                    ok: v <= l || v.is_nan(),
                 },
             )
         })

@@ -363,6 +363,49 @@ fn run_refuses_bad_vehicles_and_steps() {
     );
 }
 
+/// The elastic contact's settings against the run (docs/DESIGN.md §3.3):
+/// braking to a stop (the creep dashpot 2 f₂₂/v needs a speed), and a dt
+/// that neither resolves the wheelsets' ~200 Hz vibration on the Hertz
+/// springs nor leaves it 4 × above the excitation (modes to 80 Hz at
+/// 1 ms). Modes to 20 Hz at 1 ms, and to 80 Hz at 0.4 ms, are accepted.
+#[test]
+fn run_refuses_elastic_contact_settings_incompatible_with_the_run() {
+    let truss = |vehicle: &str, solver: &str| {
+        format!(
+            "[case.bridge]\nmodel = \"act-truss\"\n[[case.vehicles]]\nmodel = \"container-vehicle\"\nspeed = 8.0\nentry_position = 0.0\n{vehicle}\n[case.solver]\ncontact = \"elastic\"\nduration = 0.01\n{solver}\n"
+        )
+    };
+    run_refused(
+        "elastic-stop",
+        &truss(
+            "stop_position = 16.0",
+            "dt = 0.001\nmax_frequency_hz = 20.0",
+        ),
+        &["case.vehicles[0].stop_position", "kinematic"],
+    );
+    run_refused(
+        "elastic-dt",
+        &truss("", "dt = 0.001\nmax_frequency_hz = 80.0"),
+        &["case.solver.contact", "203", "dt ≤ 4.92e-4"],
+    );
+    for (name, solver) in [
+        ("elastic-ok-20", "dt = 0.001\nmax_frequency_hz = 20.0"),
+        ("elastic-ok-80", "dt = 0.0004\nmax_frequency_hz = 80.0"),
+    ] {
+        let dir = scratch(name);
+        let file = dir.join("case.toml");
+        std::fs::write(&file, truss("", solver)).expect("write input");
+        let out = dir.join("out");
+        let (code, _, err) = vbcv(&[
+            "run",
+            file.to_str().expect("utf8"),
+            "--out",
+            out.to_str().expect("utf8"),
+        ]);
+        assert_eq!(code, 0, "{name}: {err}");
+    }
+}
+
 #[test]
 fn run_into_an_unwritable_directory_fails_cleanly() {
     let dir = scratch("unwritable");
@@ -413,12 +456,20 @@ fn run_writes_every_output() {
         "bridge_vert_deflection_m",
         "bridge_lat_acc_mps2",
         "vehicle_lat_acc_mps2",
-        "wheel_rail_lat_rel_disp_m",
         "derailment_coefficient",
     ] {
         assert!(s["indicators"][k].is_number(), "{k}");
         assert!(s["limits"][k].is_number(), "{k}");
         assert!(s["verdict"][k].is_boolean(), "{k}");
+    }
+    // The kinematic contact prescribes the wheel–rail relative
+    // displacement: not computed (null), not judged.
+    for k in [
+        "wheel_rail_lat_rel_disp_m",
+        "geometric_derailment_utilisation",
+    ] {
+        assert!(s["indicators"][k].is_null(), "{k}: {}", s["indicators"][k]);
+        assert_eq!(s["verdict"][k], true, "{k}");
     }
     // L/900 for the 32.4 m span.
     assert!(

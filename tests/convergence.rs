@@ -102,3 +102,125 @@ fn the_probe_flags_an_under_resolved_case_and_passes_a_resolved_one() {
     // Every indicator is computed with the elastic contact.
     assert!(fine.runs[0].values.iter().all(|v| v.is_finite()));
 }
+
+/// The envelope of sample 0 of a case.
+fn envelope(text: &str) -> vbcv::response::Envelope {
+    use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
+    let case = case_from_str(text, "contact.toml").expect("valid case");
+    let bridge = prepare_bridge(&case.bridge).expect("bridge");
+    let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
+    let inputs =
+        RunInputs::draw(&case, &bridge, &setup, SampleKey::single(case.seed, 0)).expect("draw");
+    let r = execute(&case, &bridge, &setup, &inputs, false).expect("run");
+    assert_eq!(r.status, vbcv::solver::coupled::RunStatus::Ok);
+    r.envelope
+}
+
+/// Every excitation (track, hunting, wind, El Centro) on the LRB truss at
+/// 12 m/s with modes to 20 Hz, the contact and dt given.
+fn every_excitation(contact: &str, dt: f64) -> String {
+    truss_case(&format!(
+        "max_frequency_hz = 20.0\ndt = {dt}\ncontact = \"{contact}\"\n{}",
+        &SEISMIC_ELASTIC_1MS[SEISMIC_ELASTIC_1MS.find("[case.seismic]").expect("seismic")..]
+    ))
+}
+
+/// The elastic contact at the sweeps' step (docs/DESIGN.md §3.3): its
+/// wheelsets' ~200 Hz vibration on the Hertz springs is not resolved at
+/// 1–2 ms, but nothing excites it (modes to 20 Hz, track to 12 Hz), and
+/// Newmark's rule reproduces the forced response below it at any step.
+/// Against the same contact at dt = 0.1 ms on a case with every
+/// excitation, the wheel–rail displacements, ΔP/P and Q/P agree within
+/// 2 % at 1 ms (measured: Q/P 1.7 %, ΔP/P 0.5 %, the displacements
+/// 0.1 %), and the error falls as dt does (about first order: the
+/// envelopes are maxima of sampled histories).
+#[test]
+fn elastic_contact_at_the_sweep_step_matches_dt_0_1_ms() {
+    let reference = envelope(&every_excitation("elastic", 1e-4));
+    let pick = |e: &vbcv::response::Envelope| {
+        [
+            e.wheel_rail_vert_rel_disp_m,
+            e.wheel_rail_lat_rel_disp_m,
+            e.wheel_load_reduction,
+            e.derailment_coefficient,
+        ]
+    };
+    let r = pick(&reference);
+    let mut worst = Vec::new();
+    for dt in [2e-3, 1e-3, 5e-4] {
+        let v = pick(&envelope(&every_excitation("elastic", dt)));
+        let err: Vec<f64> = v
+            .iter()
+            .zip(&r)
+            .map(|(a, b)| relative_change(*b, *a))
+            .collect();
+        println!(
+            "dt = {dt:.1e}: wheel–rail vert {:.3} %, lat {:.3} %, ΔP/P {:.3} %, Q/P {:.3} %",
+            100.0 * err[0],
+            100.0 * err[1],
+            100.0 * err[2],
+            100.0 * err[3]
+        );
+        worst.push(err.iter().fold(0.0_f64, |m, &e| m.max(e)));
+    }
+    println!(
+        "largest error 2 → 1 → 0.5 ms: {:?}; observed order {:.2} over 2 → 0.5 ms",
+        worst,
+        (worst[0] / worst[2]).log2() / 2.0
+    );
+    assert!(worst[1] < 0.02, "within 2 % at 1 ms: {}", worst[1]);
+    assert!(worst[2] < worst[0] / 2.0, "converges in dt: {worst:?}");
+    // The indicators are responses: finite, and the kinematic contact's
+    // prescribed relative displacements are not computed.
+    assert!(r.iter().all(|v| v.is_finite() && *v > 0.0));
+    let kin = envelope(&every_excitation("kinematic", 1e-3));
+    assert!(kin.wheel_rail_vert_rel_disp_m.is_nan() && kin.wheel_rail_lat_rel_disp_m.is_nan());
+    assert!(kin.geometric_derailment_utilisation.is_nan());
+    assert!(kin.wheel_load_reduction.is_finite() && kin.derailment_coefficient.is_finite());
+}
+
+/// With the elastic contact the wheel–rail relative displacements, ΔP/P
+/// and Q/P respond to wind, support and speed (with the kinematic one the
+/// displacements were the prescribed input, identical for LRB and rigid
+/// and at every wind speed).
+#[test]
+fn elastic_wheel_rail_indicators_respond_to_wind_support_and_speed() {
+    let base = every_excitation("elastic", 1e-3);
+    let cases = [
+        ("base", base.clone()),
+        (
+            "calm",
+            base.replace("mean_speed = 30.0", "mean_speed = 5.0"),
+        ),
+        (
+            "rigid",
+            base.replace("support = \"lrb\"", "support = \"rigid\""),
+        ),
+        ("8 m/s", base.replace("speed = 12.0", "speed = 8.0")),
+    ];
+    let e: Vec<_> = cases.iter().map(|(_, t)| envelope(t)).collect();
+    for ((name, _), e) in cases.iter().zip(&e) {
+        println!(
+            "{name}: wheel–rail vert {:.4e} lat {:.4e}, ΔP/P {:.4}, Q/P {:.4}",
+            e.wheel_rail_vert_rel_disp_m,
+            e.wheel_rail_lat_rel_disp_m,
+            e.wheel_load_reduction,
+            e.derailment_coefficient
+        );
+    }
+    for (i, (name, _)) in cases.iter().enumerate().skip(1) {
+        let lat = relative_change(
+            e[0].wheel_rail_lat_rel_disp_m,
+            e[i].wheel_rail_lat_rel_disp_m,
+        );
+        let dp = relative_change(e[0].wheel_load_reduction, e[i].wheel_load_reduction);
+        let q = relative_change(e[0].derailment_coefficient, e[i].derailment_coefficient);
+        println!("{name}: changes lateral {lat:.4}, ΔP/P {dp:.4}, Q/P {q:.4}");
+        assert!(dp > 0.02 && q > 0.02, "{name}: ΔP/P {dp}, Q/P {q}");
+        // The lateral displacement follows the lateral loads: wind (43 %
+        // measured) and support (2.4 %); the speed moves it by 0.3 % only.
+        if i < 3 {
+            assert!(lat > 0.01, "{name}: lateral {lat}");
+        }
+    }
+}

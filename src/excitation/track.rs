@@ -628,6 +628,36 @@ impl RailProfiles {
         let w = t - j as f64;
         p[j] + w * (p[j + 1] - p[j])
     }
+
+    /// The irregularity `which` at `x` (m), in m, by Catmull–Rom cubic
+    /// interpolation between samples: exact at the samples and C¹, for a
+    /// band-limited (simulated) profile. Linear interpolation puts a kink
+    /// at every sample, which a wheel meets at v/Δx (240 Hz at 12 m/s for
+    /// Δx = 0.05 m, beside the ~200 Hz contact frequency of the elastic
+    /// contact, docs/DESIGN.md §3.3); the cubic's kinks are in the second
+    /// derivative only. Ends and empty profiles as [`Self::value`].
+    pub fn smooth_value(&self, which: RailProfile, x: f64) -> f64 {
+        let p = &self.profiles[which.index()];
+        if p.len() < 3 {
+            return self.value(which, x);
+        }
+        let t = (x - self.x0) / self.dx;
+        let last = p.len() - 1;
+        if t.is_nan() || t <= 0.0 {
+            return p[0];
+        }
+        if t >= last as f64 {
+            return p[last];
+        }
+        let j = (t.floor() as usize).min(last - 1);
+        let w = t - j as f64;
+        let (p0, p1, p2) = (p[j.saturating_sub(1)], p[j], p[j + 1]);
+        let p3 = p[(j + 2).min(last)];
+        let c1 = 0.5 * (p2 - p0);
+        let c2 = p0 - 2.5 * p1 + 2.0 * p2 - 0.5 * p3;
+        let c3 = 1.5 * (p1 - p2) + 0.5 * (p3 - p0);
+        p1 + w * (c1 + w * (c2 + w * c3))
+    }
 }
 
 /// Minimum number of harmonics in the band (see the module documentation).
@@ -1117,6 +1147,36 @@ fn parse_profile_csv(text: &str, path: &Path) -> Result<RailProfiles, TrackError
 mod tests {
     use super::super::psd;
     use super::*;
+
+    /// The cubic evaluation is exact at the samples and much closer than
+    /// the linear one between them on a band-limited profile (20 samples
+    /// per shortest wavelength, as the default band and Δx).
+    #[test]
+    fn smooth_value_is_exact_at_samples_and_closer_between_them() {
+        let dx = 0.05;
+        let f = |x: f64| 1e-3 * (std::f64::consts::TAU * x).sin();
+        let n = 200;
+        let xs: Vec<f64> = (0..n).map(|j| j as f64 * dx).collect();
+        let v: Vec<f64> = xs.iter().map(|&x| f(x)).collect();
+        let p = RailProfiles {
+            x0: 0.0,
+            dx,
+            profiles: [v.clone(), v.clone(), v.clone(), v],
+        };
+        let which = RailProfile::LeftVertical;
+        for &x in &xs[1..n - 1] {
+            assert!((p.smooth_value(which, x) - f(x)).abs() < 1e-18);
+        }
+        let (mut lin, mut cub) = (0.0_f64, 0.0_f64);
+        for k in 0..1000 {
+            let x = 1.0 + k as f64 * 0.0071;
+            lin = lin.max((p.value(which, x) - f(x)).abs());
+            cub = cub.max((p.smooth_value(which, x) - f(x)).abs());
+        }
+        assert!(cub < lin / 4.0, "cubic {cub:e}, linear {lin:e}");
+        assert_eq!(p.smooth_value(which, -1.0), p.value(which, -1.0));
+        assert_eq!(p.smooth_value(which, 1e3), p.value(which, 1e3));
+    }
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs()

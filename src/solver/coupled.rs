@@ -1458,6 +1458,31 @@ pub struct CoupledStepper {
     out: StepOutput,
 }
 
+/// A wheelset's (vertical, lateral) wheel–rail relative displacement (m)
+/// this step, from its vehicle's free DOFs `v` and wheelset coordinates
+/// `w`, the vertical one with the roll at the wheel, |u_y| + |φ b|:
+/// with the elastic contact the wheelset's own DOFs minus the rail
+/// coordinates η (stored in `w`) — a response of the contact dynamics
+/// (docs/DESIGN.md §3.3). The kinematic contact prescribes it (Eq. 3: the
+/// irregularity and hunting r), so it is not a response and is not
+/// computed: NaN.
+fn wheel_rail_relative(
+    (v, w): (&[f64], &[f64]),
+    mm: &VehicleMatrices,
+    ws: &crate::model::vehicle_matrices::WheelsetLayout,
+) -> (f64, f64) {
+    let Some(off) = mm.elastic_wheelsets else {
+        return (f64::NAN, f64::NAN);
+    };
+    let rel = |c: usize| v[off + c] - w[c];
+    let vert = rel(ws.y).abs()
+        + ws.roll
+            .map(|c| (rel(c) * mm.half_contact).abs())
+            .unwrap_or(0.0);
+    let lat = ws.z.map(|z| rel(z).abs()).unwrap_or(0.0);
+    (vert, lat)
+}
+
 /// The rail displacement weights at x of one rail of a line, into `out`
 /// (`tmp`: scratch). Beyond the deck the rail runs on the approach, as
 /// [`ApproachJoint`] describes: a share of the deck end's displacement
@@ -2383,7 +2408,7 @@ impl CoupledStepper {
         o.vehicle_on_deck.clear();
         o.wheel_rail_vert = 0.0;
         o.wheel_rail_lat = 0.0;
-        let (f, r) = (&self.f, &self.r);
+        let f = &self.f;
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let mm = &veh.matrices;
@@ -2412,21 +2437,18 @@ impl CoupledStepper {
                 let fl = 0.5 * (fy + mx / mm.half_contact);
                 let fr = 0.5 * (fy - mx / mm.half_contact);
                 o.contact.push((vi, -fl, -fr, fz));
-                // Wheel minus rail: the prescribed r (Eq. 3) for the
-                // kinematic contact; the wheelset's own DOF minus the rail
-                // coordinate η (stored in w) for the elastic one.
-                let rel = |c: usize| match mm.elastic_wheelsets {
-                    Some(off) => self.v[vi][off + c] - self.w[vi][c],
-                    None => r[base + c],
-                };
-                let vert = rel(ws.y).abs()
-                    + ws.roll
-                        .map(|c| (rel(c) * mm.half_contact).abs())
-                        .unwrap_or(0.0);
-                let lat = ws.z.map(|z| rel(z).abs()).unwrap_or(0.0);
+                let (vert, lat) = wheel_rail_relative((&self.v[vi], &self.w[vi]), mm, ws);
                 o.wheel_rail.push((vert, lat));
-                o.wheel_rail_vert = o.wheel_rail_vert.max(vert);
-                o.wheel_rail_lat = o.wheel_rail_lat.max(lat);
+                // NaN (not computed) stays NaN: f64::max would drop it.
+                let most = |m: f64, x: f64| {
+                    if m.is_nan() || x.is_nan() {
+                        f64::NAN
+                    } else {
+                        m.max(x)
+                    }
+                };
+                o.wheel_rail_vert = most(o.wheel_rail_vert, vert);
+                o.wheel_rail_lat = most(o.wheel_rail_lat, lat);
             }
             base += mm.n_wheel();
         }
