@@ -290,17 +290,26 @@ pub fn probe_case(
     setup_run_shared(case, bridge, own.0.clone(), own.1.clone())?;
     let fine = doubled_cutoff(case);
     let half = halved_dt(case);
-    let runs = [
-        probe_run("case", case, bridge, Ok(own.clone()), key),
-        probe_run(
-            "cut-off x2",
-            &fine,
-            bridge,
-            structural_setup(&fine, bridge, RunOptions::default()),
-            key,
-        ),
-        probe_run("dt / 2", &half, bridge, Ok(own), key),
-    ];
+    // The three runs are independent: concurrently (rayon's pool), so
+    // the probe adds little serial time to a sweep.
+    let (base, (cut, dt)) = rayon::join(
+        || probe_run("case", case, bridge, Ok(own.clone()), key),
+        || {
+            rayon::join(
+                || {
+                    probe_run(
+                        "cut-off x2",
+                        &fine,
+                        bridge,
+                        structural_setup(&fine, bridge, RunOptions::default()),
+                        key,
+                    )
+                },
+                || probe_run("dt / 2", &half, bridge, Ok(own.clone()), key),
+            )
+        },
+    );
+    let runs = [base, cut, dt];
     Ok(ConvergenceReport {
         cell: key.cell,
         sample: key.sample,

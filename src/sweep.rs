@@ -1187,7 +1187,7 @@ pub fn convergence_probe(
 ) -> Result<Vec<crate::convergence::ConvergenceReport>> {
     let cases: Vec<&Case> = plan.cells.iter().map(|c| &c.case).collect();
     crate::convergence::probe_cells(&cases)
-        .into_iter()
+        .into_par_iter()
         .map(|i| {
             let cell = &plan.cells[i];
             let (bridge, basis, modal) = &prepared.structures[&structure_key(&cell.case)];

@@ -306,7 +306,12 @@ fn envelope_sees_every_step_whatever_output_every() {
         vbcv::run::execute(&case, &bridge, &setup, &inputs, true).expect("runs")
     };
     let (all, thinned) = (go(1), go(7));
-    assert_eq!(all.envelope, thinned.envelope);
+    // Bit for bit (the kinematic contact's wheel–rail indicators are NaN,
+    // not computed, and NaN ≠ NaN).
+    assert_eq!(
+        all.envelope.values().map(f64::to_bits),
+        thinned.envelope.values().map(f64::to_bits)
+    );
     assert_eq!(thinned.history.len(), all.history.len().div_ceil(7));
     assert!(
         thinned

@@ -180,9 +180,8 @@ fn static_state_carries_the_weight_on_the_hertz_springs() {
 /// Stiff contact springs and creep tend to the kinematic contact. The
 /// realistic ones (the defaults: Hertz linearised at the static wheel
 /// load, f₂₂ = 10 MN) let the wheelsets vibrate on the rails, at about
-/// 200 Hz: with a step that resolves it (0.2 ms) the wheel unloading
-/// ΔP/P is larger than the kinematic contact gives, and converges as dt
-/// halves. (The stiff case's own ΔP/P is not asserted: its 6 kHz contact
+/// 200 Hz; on a track-only case the wheel unloading ΔP/P is then close to
+/// the kinematic contact's, and converges as dt halves. (The stiff case's own ΔP/P is not asserted: its 6 kHz contact
 /// vibration is far beyond any step used here.)
 #[test]
 fn stiff_contact_tends_to_the_kinematic_one_and_real_contact_unloads_wheels() {
@@ -219,8 +218,14 @@ fn stiff_contact_tends_to_the_kinematic_one_and_real_contact_unloads_wheels() {
         real_fine.envelope.wheel_load_reduction,
     );
     println!("ΔP/P: kinematic {k:.4}, elastic {r:.4} (dt 0.2 ms), {rf:.4} (dt 0.1 ms)");
-    assert!(r > 1.2 * k, "wheel unloading seen: {r} vs {k}");
-    assert!(rel(r, rf) < 0.05, "converged in dt: {r} vs {rf}");
+    // On this track-only case at 8 m/s the wheelsets' contact vibration
+    // adds little to the wheel unloading (0.0916 against 0.0909). The
+    // 2.4 × once measured here (0.222) came from the linearly interpolated
+    // profile's kinks at v/Δx = 160 Hz, beside the 203 Hz contact
+    // frequency; the profile is now a cubic at the wheels
+    // (docs/DESIGN.md §3.3).
+    assert!(rel(r, k) < 0.05, "close to the kinematic one: {r} vs {k}");
+    assert!(rel(r, rf) < 0.01, "converged in dt: {r} vs {rf}");
 }
 
 #[test]

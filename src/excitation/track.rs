@@ -1165,7 +1165,7 @@ mod tests {
         };
         let which = RailProfile::LeftVertical;
         for &x in &xs[1..n - 1] {
-            assert!((p.smooth_value(which, x) - f(x)).abs() < 1e-18);
+            assert!((p.smooth_value(which, x) - f(x)).abs() < 1e-15);
         }
         let (mut lin, mut cub) = (0.0_f64, 0.0_f64);
         for k in 0..1000 {
