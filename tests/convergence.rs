@@ -131,9 +131,9 @@ fn every_excitation(contact: &str, dt: f64) -> String {
 /// Newmark's rule reproduces the forced response below it at any step.
 /// Against the same contact at dt = 0.1 ms on a case with every
 /// excitation, the wheel–rail displacements, ΔP/P and Q/P agree within
-/// 2 % at 1 ms (measured: Q/P 1.7 %, ΔP/P 0.5 %, the displacements
-/// 0.1 %), and the error falls as dt does (about first order: the
-/// envelopes are maxima of sampled histories).
+/// 2 % at 1 ms (measured: Q/P 0.22 %, ΔP/P 0.003 %, the displacements
+/// 0.14 % and 0.03 %), and the error falls as dt does (Q/P 0.70 → 0.22 →
+/// 0.05 % over 2 → 0.5 ms, about second order).
 #[test]
 fn elastic_contact_at_the_sweep_step_matches_dt_0_1_ms() {
     let reference = envelope(&every_excitation("elastic", 1e-4));
