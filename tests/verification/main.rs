@@ -9,6 +9,7 @@ mod support;
 mod approach_joint;
 mod bearings;
 mod cms_vs_full;
+mod convergence;
 mod coupled_verification;
 mod damped_suspension;
 mod eigen_scaling;
