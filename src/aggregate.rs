@@ -418,6 +418,11 @@ fn indicator_stats(
     }
 }
 
+/// The per-indicator verdict of an indicator the run does not compute
+/// (beside `safe`, `unsafe` and `undecided`); it does not enter the cell's
+/// verdict.
+pub const NOT_COMPUTED: &str = "not computed";
+
 /// Whether an indicator is not computed in a cell: NaN in every one of its
 /// (at least one) ok samples.
 fn not_computed(ok: &[f64]) -> bool {
@@ -645,6 +650,9 @@ pub fn aggregate_cells_at(
                 for k in 0..8 {
                     stats[i * 8 + k].push(f64::NAN);
                 }
+                ci[i][0].push(f64::NAN);
+                ci[i][1].push(f64::NAN);
+                ind_verdicts[i].push(NOT_COMPUTED.to_string());
                 continue;
             }
             if let Some(pos) = ok.iter().position(|x| !x.is_finite()) {

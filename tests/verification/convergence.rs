@@ -22,6 +22,11 @@ fn truss_case(solver: &str) -> String {
         [case.bridge]
         model = "act-truss"
         support = "lrb"
+        # The probe's own test: the bearing model it was measured with.
+        # Bilinear bearings (the default) move the bridge's vertical
+        # acceleration by 10 % when this case's 20 Hz cut-off is doubled.
+        [case.bridge.lrb]
+        model = "equivalent-linear"
         [[case.vehicles]]
         model = "container-vehicle"
         speed = 12.0

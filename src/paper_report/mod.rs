@@ -22,6 +22,8 @@
 //! time: "mean" is the sample mean, "p95" the 95th percentile (type 7), the
 //! statistic the safety verdicts use.
 
+mod bilinear;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -669,7 +671,7 @@ pub struct PaperReport {
 }
 
 /// Section headings of `REPORT.md`, in order.
-pub const SECTIONS: [&str; 10] = [
+pub const SECTIONS: [&str; 11] = [
     "## Sources",
     "## Table 3 — self-excitation, model test and simulation",
     "## Table 4 — static deflection and wheel–rail displacement under mean wind",
@@ -679,6 +681,7 @@ pub const SECTIONS: [&str; 10] = [
     "## §6 — qualitative findings",
     "## Table 2 — the 1:30 scale model",
     "## Why the magnitudes differ",
+    "## Bilinear against equivalent-linear bearings",
     "## Unfinished or not compared",
 ];
 
@@ -1449,8 +1452,12 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
     let _ = writeln!(w, "{}\n", SECTIONS[8]);
     why_section(w, &t3, &statics, &wind, &seis)?;
 
-    // ---------------- Unfinished
+    // ---------------- The two bearing models
     let _ = writeln!(w, "{}\n", SECTIONS[9]);
+    bilinear::bilinear_section(w, &opts.root)?;
+
+    // ---------------- Unfinished
+    let _ = writeln!(w, "{}\n", SECTIONS[10]);
     let _ = writeln!(
         w,
         "- Single against double running (§4.2: double running gives a clearly larger lateral \
