@@ -8,6 +8,7 @@ mod support;
 
 mod bad_inputs;
 mod cli_errors;
+mod cli_paths;
 mod folder_faults;
 mod sweep_folders;
 mod sweep_reliability;
