@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{SweepResults, load_results, num, opt_speed, speed_limit};
+use super::{SweepResults, load_results, num, opt_speed, s3, speed_limit};
 use crate::error::Result;
 use crate::io::table::ColumnData;
 
@@ -129,8 +129,8 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             100.0 * safe_share(&p.linear, "rigid")?,
             100.0 * safe_share(&p.linear, "lrb")?,
             100.0 * safe_share(&p.bilinear, "lrb")?,
-            num(1e3 * max_bearing(&p.linear)?),
-            num(1e3 * max_bearing(&p.bilinear)?),
+            s3(1e3 * max_bearing(&p.linear)?),
+            s3(1e3 * max_bearing(&p.bilinear)?),
         );
     }
     let _ = writeln!(w);
@@ -139,8 +139,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
         let _ = writeln!(
             w,
             "**{}.** Per {}: LRB/rigid of the largest cell-mean bridge lateral acceleration over \
-             the speeds, and the speed limits (highest speed up to which every cell is safe; — \
-             none).\n",
+             the speeds, and the speed limits (highest speed up to which every cell is safe, m/s).\n",
             p.what, p.unit
         );
         let _ = writeln!(
@@ -159,8 +158,8 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
                 w,
                 "| {} | {} | {} | {} | {} | {} |",
                 num(a),
-                num(rl),
-                num(rb),
+                s3(rl),
+                s3(rb),
                 opt_speed(limit_speed(&p.linear, p.axis, a, "rigid")?),
                 opt_speed(limit_speed(&p.linear, p.axis, a, "lrb")?),
                 opt_speed(limit_speed(&p.bilinear, p.axis, a, "lrb")?),
