@@ -1774,6 +1774,7 @@ fn indicator_label(name: &str) -> (&str, &'static str) {
         "bridge_lat_deflection_m" => ("bridge lateral deflection", "m"),
         "bridge_vert_acc_mps2" => ("bridge vertical acceleration", "m/s²"),
         "bridge_lat_acc_mps2" => ("bridge lateral acceleration", "m/s²"),
+        "bearing_disp_m" => ("bearing deformation", "m"),
         "vehicle_vert_acc_mps2" => ("car-body vertical acceleration", "m/s²"),
         "vehicle_lat_acc_mps2" => ("car-body lateral acceleration", "m/s²"),
         "wheel_rail_vert_rel_disp_m" => ("wheel–rail vertical relative displacement", "m"),
@@ -1843,7 +1844,7 @@ mod tests {
     use super::*;
 
     const LIMITS: [f64; N_INDICATORS] = [
-        0.036, 0.018, 4.903325, 1.4, 6.864655, 4.903325, 0.025, 0.0375, 0.8, 0.6, 1.0,
+        0.036, 0.018, 4.903325, 1.4, 0.25, 6.864655, 4.903325, 0.025, 0.0375, 0.8, 0.6, 1.0,
     ];
 
     fn limits() -> Vec<(String, f64)> {
@@ -1947,7 +1948,7 @@ mod tests {
     fn level(sup: usize, wi: usize, si: usize, ind: usize) -> f64 {
         match ind {
             3 => 0.6 + 0.2 * si as f64 + 0.3 * wi as f64 - 0.26 * sup as f64,
-            5 => 0.9,
+            6 => 0.9,
             i => 0.2 + 0.05 * i as f64,
         }
     }

@@ -231,6 +231,33 @@ pub fn halved_dt(case: &Case) -> Case {
 /// A modal reduction to run on.
 pub type Structure = (Arc<ModalBasis>, Arc<BridgeModal>);
 
+/// A refinement the elastic contact's step check refuses (more modes
+/// bring the excitation closer to the wheelsets' contact frequency, so dt
+/// must resolve that vibration: docs/DESIGN.md §3.3) runs at the halved dt
+/// the check accepts, at most three halvings: a finer reference than asked
+/// for, whose dt the report gives. Any other refusal stands.
+fn accepted_step(
+    case: &Case,
+    bridge: &PreparedBridge,
+    basis: Arc<ModalBasis>,
+    modal: Arc<BridgeModal>,
+) -> Result<(Case, crate::run::RunSetup)> {
+    let mut c = case.clone();
+    let mut halvings = 0;
+    loop {
+        match setup_run_shared(&c, bridge, basis.clone(), modal.clone()) {
+            Ok(setup) => return Ok((c, setup)),
+            Err(crate::VbcvError::Invalid { key, .. })
+                if key == "case.solver.contact" && halvings < 3 =>
+            {
+                c = halved_dt(&c);
+                halvings += 1;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// One probe run: the sample's envelope on a structure.
 fn probe_run(
     label: &'static str,
@@ -255,9 +282,10 @@ fn probe_run(
             .iter()
             .map(|m| m.frequency_hz)
             .fold(f64::NAN, f64::max);
-        let setup = setup_run_shared(case, bridge, basis, modal)?;
-        let inputs = RunInputs::draw(case, bridge, &setup, key)?;
-        execute(case, bridge, &setup, &inputs, false)
+        let (case, setup) = accepted_step(case, bridge, basis, modal)?;
+        run.dt = case.solver.dt;
+        let inputs = RunInputs::draw(&case, bridge, &setup, key)?;
+        execute(&case, bridge, &setup, &inputs, false)
     })();
     match result {
         Ok(r) => match r.status {

@@ -157,12 +157,15 @@ pub fn structural_setup(
         )
         .in_file(&case.source));
     }
-    let modal = bridge_modal(
+    let mut modal = bridge_modal(
         &bridge.model,
         &bridge.assembled,
         &basis,
         opts.residual_flexibility,
     )?;
+    if let Some(band) = s.deck_acceleration_band_hz {
+        modal = modal.with_acceleration_band(band);
+    }
     Ok((Arc::new(basis), Arc::new(modal)))
 }
 
@@ -205,6 +208,17 @@ pub fn setup_run_shared(
             t_min / s.dt,
             w_max / (2.0 * std::f64::consts::PI),
             t_min / 20.0
+        ));
+    }
+    // The deck accelerations sum the modes of their band (docs/DESIGN.md
+    // §6): a cut-off below the band leaves part of it out.
+    let band = s
+        .deck_acceleration_band_hz
+        .unwrap_or_else(|| crate::solver::coupled::deck_acceleration_band_hz(&modal.omega));
+    let f_max = w_max / (2.0 * std::f64::consts::PI);
+    if f_max < band && modal.k == basis.len() && s.modes.is_none() && s.max_frequency_hz < band {
+        warnings.push(format!(
+            "the retained modes end at {f_max:.1} Hz, below the deck-acceleration band of {band:.1} Hz (EN 1990 A2.4.4.2.1): the bridge accelerations miss the modes between; raise case.solver.max_frequency_hz to at least {band:.1}"
         ));
     }
     let span = bridge.model.span;
@@ -428,8 +442,12 @@ pub fn execute(
     keep_history: bool,
 ) -> Result<RunResult> {
     use crate::solver::coupled::Recorder;
-    let limits = crate::safety::Limits::resolve(bridge.model.span, &case.limits)
-        .map_err(|r| r.in_file(&case.source))?;
+    let limits = crate::safety::Limits::resolve_with_bearings(
+        bridge.model.span,
+        bearing_capacity(case),
+        &case.limits,
+    )
+    .map_err(|r| r.in_file(&case.source))?;
     let mut env_rec = crate::response::EnvelopeRecorder {
         static_wheel_loads: setup
             .vehicles

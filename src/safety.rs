@@ -20,6 +20,10 @@ pub struct LimitOverrides {
     pub bridge_vert_acc_mps2: Option<f64>,
     /// Bridge lateral acceleration (m/s²) [1.4].
     pub bridge_lat_acc_mps2: Option<f64>,
+    /// Largest horizontal bearing deformation (m) [the bearings'
+    /// displacement capacity t_r·γ_a, `rubber_height` ×
+    /// `allowable_shear_strain` of `[case.bridge.lrb]`: 0.25 m by default].
+    pub bearing_disp_m: Option<f64>,
     /// Car-body vertical acceleration (m/s²) [0.7 g].
     pub vehicle_vert_acc_mps2: Option<f64>,
     /// Car-body lateral acceleration (m/s²) [0.5 g].
@@ -45,6 +49,10 @@ pub struct Limits {
     pub bridge_vert_acc_mps2: f64,
     /// (m/s²) 1.4 (paper Table 5).
     pub bridge_lat_acc_mps2: f64,
+    /// (m) the lead rubber bearings' displacement capacity, rubber height
+    /// × allowable shear strain (docs/DESIGN.md §6); on rigid supports the
+    /// default bearing's (the indicator is not computed there).
+    pub bearing_disp_m: f64,
     /// (m/s²) 0.7 g (GB5599-85).
     pub vehicle_vert_acc_mps2: f64,
     /// (m/s²) 0.5 g (GB5599-85).
@@ -68,7 +76,7 @@ pub struct Limits {
 pub const GEOMETRIC_DERAILMENT_LIMIT: f64 = 1.0;
 
 /// Number of indicators.
-pub const N_INDICATORS: usize = 11;
+pub const N_INDICATORS: usize = 12;
 
 /// Names of the indicators, in table order (snake_case, as in outputs).
 pub const INDICATORS: [&str; N_INDICATORS] = [
@@ -76,6 +84,7 @@ pub const INDICATORS: [&str; N_INDICATORS] = [
     "bridge_lat_deflection_m",
     "bridge_vert_acc_mps2",
     "bridge_lat_acc_mps2",
+    "bearing_disp_m",
     "vehicle_vert_acc_mps2",
     "vehicle_lat_acc_mps2",
     "wheel_rail_vert_rel_disp_m",
@@ -86,9 +95,22 @@ pub const INDICATORS: [&str; N_INDICATORS] = [
 ];
 
 impl Limits {
-    /// Defaults for span L, with overrides applied; overrides must be
-    /// positive.
+    /// Defaults for span L and the default bearing, with overrides
+    /// applied; overrides must be positive.
     pub fn resolve(span: f64, o: &LimitOverrides) -> Result<Self, Refusal> {
+        Self::resolve_with_bearings(span, None, o)
+    }
+
+    /// Defaults for span L and bearings of displacement capacity
+    /// `bearing_capacity` (m; None: rigid supports, the default bearing's
+    /// capacity stands in), with overrides applied.
+    pub fn resolve_with_bearings(
+        span: f64,
+        bearing_capacity: Option<f64>,
+        o: &LimitOverrides,
+    ) -> Result<Self, Refusal> {
+        let capacity = bearing_capacity
+            .unwrap_or_else(|| crate::model::bearing::LrbParams::default().displacement_capacity());
         let pick = |key: &str, v: Option<f64>, d: f64| -> Result<f64, Refusal> {
             match v {
                 Some(x) if x > 0.0 && x.is_finite() => Ok(x),
@@ -113,6 +135,7 @@ impl Limits {
             )?,
             bridge_vert_acc_mps2: pick("bridge_vert_acc_mps2", o.bridge_vert_acc_mps2, 0.5 * G)?,
             bridge_lat_acc_mps2: pick("bridge_lat_acc_mps2", o.bridge_lat_acc_mps2, 1.4)?,
+            bearing_disp_m: pick("bearing_disp_m", o.bearing_disp_m, capacity)?,
             vehicle_vert_acc_mps2: pick("vehicle_vert_acc_mps2", o.vehicle_vert_acc_mps2, 0.7 * G)?,
             vehicle_lat_acc_mps2: pick("vehicle_lat_acc_mps2", o.vehicle_lat_acc_mps2, 0.5 * G)?,
             wheel_rail_vert_rel_disp_m: pick(
@@ -138,6 +161,7 @@ impl Limits {
             self.bridge_lat_deflection_m,
             self.bridge_vert_acc_mps2,
             self.bridge_lat_acc_mps2,
+            self.bearing_disp_m,
             self.vehicle_vert_acc_mps2,
             self.vehicle_lat_acc_mps2,
             self.wheel_rail_vert_rel_disp_m,
@@ -157,6 +181,7 @@ impl Envelope {
             self.bridge_lat_deflection_m,
             self.bridge_vert_acc_mps2,
             self.bridge_lat_acc_mps2,
+            self.bearing_disp_m.unwrap_or(f64::NAN),
             self.vehicle_vert_acc_mps2,
             self.vehicle_lat_acc_mps2,
             self.wheel_rail_vert_rel_disp_m,
@@ -179,7 +204,8 @@ pub struct IndicatorVerdict {
     pub utilisation: f64,
     /// value ≤ limit; a NaN value is an indicator the run does not compute
     /// (the kinematic contact's wheel–rail relative displacements and the
-    /// geometric criterion built on them, docs/DESIGN.md §3.3): not
+    /// geometric criterion built on them, docs/DESIGN.md §3.3; the bearing
+    /// deformation on rigid supports): not
     /// judged, so ok (a diverged run is judged by its status).
     pub ok: bool,
 }

@@ -342,7 +342,8 @@ impl Similitude {
     }
 
     /// The limits in force on the prototype, scaled: deflections and
-    /// wheel–rail relative displacements ×c_l, accelerations ×c_a = 1, Q/P
+    /// wheel–rail relative displacements and the bearing capacity ×c_l,
+    /// accelerations ×c_a = 1, Q/P
     /// and ΔP/P unchanged. All are written explicitly, so the model is
     /// judged against the prototype's limits.
     pub fn limits(&self, l: &Limits) -> LimitOverrides {
@@ -352,6 +353,7 @@ impl Similitude {
             bridge_lat_deflection_m: Some(l.bridge_lat_deflection_m * len),
             bridge_vert_acc_mps2: Some(l.bridge_vert_acc_mps2 * acc),
             bridge_lat_acc_mps2: Some(l.bridge_lat_acc_mps2 * acc),
+            bearing_disp_m: Some(l.bearing_disp_m * len),
             vehicle_vert_acc_mps2: Some(l.vehicle_vert_acc_mps2 * acc),
             vehicle_lat_acc_mps2: Some(l.vehicle_lat_acc_mps2 * acc),
             wheel_rail_vert_rel_disp_m: Some(l.wheel_rail_vert_rel_disp_m * len),
@@ -474,6 +476,23 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
     solver.dt *= s.time();
     solver.duration = solver.duration.map(|d| d * s.time());
     solver.max_frequency_hz *= s.frequency();
+    // The deck-acceleration band scales with the frequencies: the
+    // prototype's own band (given, or EN 1990's from its first three
+    // modes) × c_f, written explicitly because the code's fixed 30 Hz
+    // floor does not scale.
+    let band = match case.solver.deck_acceleration_band_hz {
+        Some(b) => b,
+        None => {
+            let bridge = crate::prepare::prepare_bridge(&case.bridge)?;
+            let basis = crate::reduction::modal::modal_analysis(
+                &bridge.model,
+                &bridge.assembled,
+                crate::reduction::modal::ModeRequest::Count(3),
+            )?;
+            crate::solver::coupled::deck_acceleration_band_hz(&basis.omegas())
+        }
+    };
+    solver.deck_acceleration_band_hz = Some(band * s.frequency());
     solver.gravity *= s.acceleration();
     solver.approach_transition_m *= s.length();
     solver.approach_rail_bending_m = Some(case.solver.rail_bending_m(&case.bridge) * s.length());
@@ -621,12 +640,13 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
     }
 
     root.insert("case".into(), Value::Object(c));
-    let limits = Limits::resolve(
+    let limits = Limits::resolve_with_bearings(
         match &case.bridge {
             BridgeSpec::ActTruss(p) => p.span,
             BridgeSpec::Beam(p) => p.span,
             BridgeSpec::Explicit(e) => e.span,
         },
+        crate::run::bearing_capacity(case),
         &case.limits,
     )
     .map_err(|r| r.in_file(file))?;

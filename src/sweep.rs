@@ -733,7 +733,13 @@ impl CellLimits {
         let by_cell = plan
             .cells
             .iter()
-            .map(|c| Limits::resolve(span_of(&c.case), &plan.limits))
+            .map(|c| {
+                Limits::resolve_with_bearings(
+                    span_of(&c.case),
+                    crate::run::bearing_capacity(&c.case),
+                    &plan.limits,
+                )
+            })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|r| r.in_file(&plan.file))?;
         Ok(Self { by_cell })
@@ -849,19 +855,16 @@ fn schema(plan: &SweepPlan) -> Vec<(String, ColumnKind)> {
 
 /// Response columns of `samples.parquet` after the indicators, not judged
 /// (docs/DESIGN.md §10.1): the mid-span displacements relative to the
-/// ground and the largest bearing deformation (NaN on rigid supports:
-/// tables hold no nulls).
-pub const EXTRA_COLUMNS: [&str; 3] = [
+/// ground.
+pub const EXTRA_COLUMNS: [&str; 2] = [
     "bridge_vert_displacement_abs_m",
     "bridge_lat_displacement_abs_m",
-    "bearing_disp_m",
 ];
 
-fn extra_values(e: &crate::response::Envelope) -> [f64; 3] {
+fn extra_values(e: &crate::response::Envelope) -> [f64; 2] {
     [
         e.bridge_vert_displacement_abs_m,
         e.bridge_lat_displacement_abs_m,
-        e.bearing_disp_m.unwrap_or(f64::NAN),
     ]
 }
 
@@ -872,7 +875,7 @@ struct Row {
     status: String,
     reason: String,
     values: [f64; N_INDICATORS],
-    extra: [f64; 3],
+    extra: [f64; EXTRA_COLUMNS.len()],
 }
 
 fn cell_coord_values(cell: &Cell) -> (f64, f64, f64, String, String, Vec<Coord>) {
@@ -986,7 +989,7 @@ fn run_sample(
                 status: "diverged".into(),
                 reason: format!("at t = {t:.4} s: {reason}"),
                 values: nan,
-                extra: [f64::NAN; 3],
+                extra: [f64::NAN; EXTRA_COLUMNS.len()],
             },
         },
         Err(e) => Row {
@@ -995,7 +998,7 @@ fn run_sample(
             status: "error".into(),
             reason: e.to_string(),
             values: nan,
-            extra: [f64::NAN; 3],
+            extra: [f64::NAN; EXTRA_COLUMNS.len()],
         },
     }
 }
@@ -1450,6 +1453,7 @@ fn limits_from_json(l: &serde_json::Value, path: &Path, at: &str) -> Result<Limi
         bridge_lat_deflection_m: get("bridge_lat_deflection_m")?,
         bridge_vert_acc_mps2: get("bridge_vert_acc_mps2")?,
         bridge_lat_acc_mps2: get("bridge_lat_acc_mps2")?,
+        bearing_disp_m: get("bearing_disp_m")?,
         vehicle_vert_acc_mps2: get("vehicle_vert_acc_mps2")?,
         vehicle_lat_acc_mps2: get("vehicle_lat_acc_mps2")?,
         wheel_rail_vert_rel_disp_m: get("wheel_rail_vert_rel_disp_m")?,

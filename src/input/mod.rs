@@ -533,6 +533,12 @@ pub struct SolverParams {
     pub modes: Option<usize>,
     /// Cut-off frequency of the retained bridge modes (Hz) [40].
     pub max_frequency_hz: f64,
+    /// Frequency band of the recorded bridge (deck) accelerations (Hz):
+    /// they sum the modes up to it. Default: EN 1990 A2.4.4.2.1(4)P, the
+    /// greatest of 30 Hz, 1.5 × the first mode's frequency and the third
+    /// mode's (docs/DESIGN.md §6). Retain modes at least up to the band
+    /// (`max_frequency_hz`), or the accelerations miss part of it.
+    pub deck_acceleration_band_hz: Option<f64>,
     /// Gravity (m/s²) [9.80665].
     pub gravity: f64,
     /// Newmark γ [0.5].
@@ -581,6 +587,7 @@ impl Default for SolverParams {
             duration: None,
             modes: None,
             max_frequency_hz: 40.0,
+            deck_acceleration_band_hz: None,
             gravity: 9.80665,
             newmark_gamma: 0.5,
             newmark_beta: 0.25,
@@ -742,6 +749,9 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
     }
     pos("gravity", s.gravity)?;
     pos("max_frequency_hz", s.max_frequency_hz)?;
+    if let Some(b) = s.deck_acceleration_band_hz {
+        pos("deck_acceleration_band_hz", b)?;
+    }
     if let Some(d) = s.duration {
         pos("duration", d)?;
     }

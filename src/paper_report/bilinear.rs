@@ -112,8 +112,11 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
         "The paper grids run the lead-rubber bearings equivalent-linear at D = 20 mm (as the \
          paper did); `grids/bilinear_wind.toml` and `grids/bilinear_seismic.toml` are the same \
          grids on bilinear hysteretic bearings (K_u, K_d, Q_d; circular yield surface; \
-         docs/DESIGN.md §3.1). Both use deflections relative to the supports' chord. Safe \
-         shares are point verdicts (p95 below every limit).\n"
+         docs/DESIGN.md §3.1). Both use deflections relative to the supports' chord and deck \
+         accelerations in the EN 1990 band. The bilinear grids also judge the bearing \
+         deformation against its capacity (`bearing_disp_m`, rubber height × allowable shear \
+         strain); the paper grids, like the paper, only report it. Safe shares are point \
+         verdicts (p95 below every limit).\n"
     );
     let _ = writeln!(
         w,

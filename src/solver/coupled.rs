@@ -88,6 +88,32 @@ pub struct BridgeModal {
     /// The bearings and the spans' chord supports (docs/DESIGN.md §5, §6);
     /// None when there are neither.
     pub support: Option<super::bearings::SupportModal>,
+    /// The leading modes (ω ascending) whose accelerations make up the
+    /// recorded bridge (deck) accelerations: those up to the band of
+    /// EN 1990 A2.4.4.2.1(4)P by default ([`deck_acceleration_band_hz`],
+    /// docs/DESIGN.md §6), or up to `[case.solver]
+    /// deck_acceleration_band_hz` ([`BridgeModal::with_acceleration_band`]).
+    pub acceleration_modes: usize,
+}
+
+/// The frequency band (Hz) of the deck accelerations by EN 1990
+/// A2.4.4.2.1(4)P: the modes up to the greatest of 30 Hz, 1.5 × the
+/// fundamental frequency and the third mode's frequency count (the codes'
+/// limits on deck acceleration are calibrated on that band; the modes above
+/// it add content the limits never saw). `omega`: the bridge's circular
+/// frequencies, ascending; the rule needs the first three, so a shorter
+/// list gives what it can.
+pub fn deck_acceleration_band_hz(omega: &[f64]) -> f64 {
+    let hz = |w: f64| w / (2.0 * std::f64::consts::PI);
+    let f1 = omega.first().copied().map(hz).unwrap_or(0.0);
+    let f3 = omega.get(2).copied().map(hz).unwrap_or(0.0);
+    30f64.max(1.5 * f1).max(f3)
+}
+
+/// The number of leading modes of `omega` (ascending) at or below `f_hz`.
+fn modes_up_to(omega: &[f64], f_hz: f64) -> usize {
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    omega.iter().take_while(|&&o| o <= w).count()
 }
 
 /// The generalised contact rows of one line's rail elements, precomputed.
@@ -446,6 +472,13 @@ pub struct RailCompliance {
 }
 
 impl BridgeModal {
+    /// The same bridge with its recorded accelerations summing the modes
+    /// up to `f_hz` (Hz) instead of the EN 1990 band.
+    pub fn with_acceleration_band(mut self, f_hz: f64) -> Self {
+        self.acceleration_modes = modes_up_to(&self.omega, f_hz);
+        self
+    }
+
     /// Index of an equation among the interface rows.
     pub fn interface_index(&self, eq: usize) -> Option<usize> {
         self.row_of_eq.get(eq).copied().filter(|&r| r != usize::MAX)
@@ -844,9 +877,12 @@ pub fn bridge_modal(
             ContactTemplate::build(model, a, &row_of_eq, &gen_of_row, n_contact_gen, line)
         })
         .collect();
+    debug_assert!(
+        omega.windows(2).all(|w| w[0] <= w[1]),
+        "modes in ascending frequency"
+    );
     Ok(BridgeModal {
         k,
-        omega,
         damping,
         off_diagonal,
         participation,
@@ -860,6 +896,8 @@ pub fn bridge_modal(
         compliance: std::sync::OnceLock::new(),
         contact_templates,
         support,
+        acceleration_modes: modes_up_to(&omega, deck_acceleration_band_hz(&omega)),
+        omega,
     })
 }
 
@@ -2541,7 +2579,10 @@ impl CoupledStepper {
                     continue;
                 };
                 let mut u = dot(&phi[..k], &self.q);
-                let acc = dot(&phi[..k], &self.qa);
+                // The deck acceleration as the codes define it: the modes
+                // within the band (docs/DESIGN.md §6).
+                let ka = p.bridge.acceleration_modes;
+                let acc = dot(&phi[..ka], &self.qa[..ka]);
                 // Quasi-static residual part under the contact forces.
                 if let Some(rrow) = &self.mid_resid[l][slot] {
                     for (c, grow) in self.grow.iter().enumerate() {

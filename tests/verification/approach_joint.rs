@@ -170,14 +170,16 @@ fn a_wheel_crossing_the_joint_gives_a_converged_response_on_the_act_truss() {
             100.0 * (b / a - 1.0),
             100.0 * (c / a - 1.0)
         );
-        // Measured: bridge acceleration −0.01 % (dt), +3.8 % (6 m); ΔP/P
+        // Measured: bridge acceleration −0.23 % (dt), +6.8 % (6 m; it was
+        // +3.8 % before the deck acceleration was limited to the EN 1990
+        // band of 30 Hz, docs/DESIGN.md §6); ΔP/P
         // −1.1 % (dt) but −25 % (6 m: a longer load-sharing rail is a
         // gentler joint for the wheels, and the joint sets this small
         // value on a smooth track). Q/P (0.02 here) is left out: without
         // hunting the lateral force is numerical noise.
         assert!(rel(b, a) < 0.03, "{name}: dt");
         if name.starts_with("bridge") {
-            assert!(rel(c, a) < 0.06, "{name}: transition");
+            assert!(rel(c, a) < 0.08, "{name}: transition");
         }
     }
     // A kink at the joint (no rail bending) is an impulse on the wheelsets:
