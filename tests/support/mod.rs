@@ -6,4 +6,5 @@ pub mod cases;
 pub mod cli;
 pub mod findings;
 pub mod folders;
+pub mod full_coupled_reference;
 pub mod references;

@@ -5,6 +5,7 @@
 //! act-truss against the linear solver.
 
 use crate::support::bilinear_reference::{Oscillator, Reference};
+use crate::support::full_coupled_reference::law_again;
 use vbcv::excitation::seismic::read_at2;
 use vbcv::model::assembly::assemble;
 use vbcv::model::bearing::LrbParams;
@@ -375,38 +376,6 @@ fn bilinear_limits_are_the_linear_bridges_on_kd_and_ku() {
             "measure {q} must converge with modes"
         );
     }
-}
-
-/// The bilinear law with a circular yield surface, written again for the
-/// full-model reference: radial return from the plastic deformation `up`
-/// to the deformation `d`; (force, tangent, new up).
-fn law_again(p: &LrbParams, up: [f64; 2], d: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2], [f64; 2]) {
-    let (ku, kd, qd) = (
-        p.elastic_stiffness,
-        p.post_yield_stiffness,
-        p.characteristic_strength,
-    );
-    let k1 = ku - kd;
-    let tr = [k1 * (d[0] - up[0]), k1 * (d[1] - up[1])];
-    let nrm = (tr[0] * tr[0] + tr[1] * tr[1]).sqrt();
-    if nrm <= qd {
-        return (
-            [kd * d[0] + tr[0], kd * d[1] + tr[1]],
-            [[ku, 0.0], [0.0, ku]],
-            up,
-        );
-    }
-    let n = [tr[0] / nrm, tr[1] / nrm];
-    let s = k1 * qd / nrm;
-    let lam = (nrm - qd) / k1;
-    (
-        [kd * d[0] + qd * n[0], kd * d[1] + qd * n[1]],
-        [
-            [kd + s * (1.0 - n[0] * n[0]), -s * n[0] * n[1]],
-            [-s * n[0] * n[1], kd + s * (1.0 - n[1] * n[1])],
-        ],
-        [up[0] + lam * n[0], up[1] + lam * n[1]],
-    )
 }
 
 /// The directly assembled full FE model of the act-truss on bilinear
