@@ -927,3 +927,68 @@ impl FullCoupled<'_> {
         o
     }
 }
+
+/// Sees (t, u, ü) of every step of [`newmark_base_excited`].
+pub type StepObserver<'a> = dyn FnMut(f64, &[f64], &[f64]) + 'a;
+
+/// Average-acceleration Newmark of an undamped assembled linear model
+/// under uniform support motion, M ü + K u = −M (ι_y a_y + ι_z a_z), from
+/// rest at t = 0 (a_g(0) must vanish); `each(t, u, ü)` sees every step,
+/// t = 0 included, ü relative to the ground.
+pub fn newmark_base_excited(
+    asm: &vbcv::model::assembly::Assembled,
+    dt: f64,
+    steps: usize,
+    ground: &dyn Fn(f64) -> [f64; 2],
+    each: &mut StepObserver<'_>,
+) {
+    let n = asm.dof_map.len();
+    let nm = Nm::new(dt);
+    assert!(ground(0.0).iter().all(|&g| g == 0.0), "a_g(0) must be 0");
+    let mut trip = Vec::new();
+    for (mat, f) in [(&asm.stiffness, 1.0), (&asm.mass, nm.a0)] {
+        let s = mat.symbolic();
+        for j in 0..n {
+            let r = s.col_range(j);
+            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                trip.push(Triplet::new(i, j, f * v));
+            }
+        }
+    }
+    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
+    let solver = SpdSolver::factor(keff.as_ref()).expect("factor K_eff");
+    let mut m_iota = [vec![0.0; n], vec![0.0; n]];
+    for (slot, d) in [(0usize, 1usize), (1, 2)] {
+        let iota: Vec<f64> = asm
+            .dof_map
+            .dofs
+            .iter()
+            .map(|&(_, dd)| if dd == d { 1.0 } else { 0.0 })
+            .collect();
+        sparse_mul(&asm.mass, &iota, &mut m_iota[slot]);
+    }
+    let (mut u, mut ud, mut ua) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut hm, mut rhs) = (vec![0.0; n], vec![0.0; n]);
+    let mut hc = vec![0.0; n];
+    each(0.0, &u, &ua);
+    for step in 1..=steps {
+        let t = step as f64 * dt;
+        let ag = ground(t);
+        for e in 0..n {
+            let (p, q) = nm.hist(u[e], ud[e], ua[e]);
+            hm[e] = p;
+            hc[e] = q;
+        }
+        sparse_mul(&asm.mass, &hm, &mut rhs);
+        for e in 0..n {
+            rhs[e] -= m_iota[0][e] * ag[0] + m_iota[1][e] * ag[1];
+        }
+        solver.solve_in_place(&mut rhs);
+        for e in 0..n {
+            ua[e] = nm.a0 * rhs[e] - hm[e];
+            ud[e] = nm.a1 * rhs[e] - hc[e];
+            u[e] = rhs[e];
+        }
+        each(t, &u, &ua);
+    }
+}

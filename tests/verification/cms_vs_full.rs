@@ -24,6 +24,13 @@
 //! at mid-span of the verification beam, where the full model is the beam
 //! plus one mass node on a spring link to the mid-span node (the massless
 //! wheel is the rail point itself).
+//!
+//! The eigen forms above restate the coupling in matrix form; the
+//! time-domain test at the end runs the real stepper (`CoupledStepper`)
+//! with the same parked vehicle under support pulses against the same full
+//! model integrated by a separately written Newmark
+//! (`tests/support/full_coupled_reference.rs`), so that the stepper's own
+//! coupling code is what is checked.
 
 use faer::Mat;
 use nalgebra::DMatrix;
@@ -713,4 +720,203 @@ fn sprung_mass_at_midspan_of_beam_cms_matches_full_fe_model() {
     assert!(eb < 0.001, "variant (b) differs by {:.5} %", 100.0 * eb);
     assert!(eb <= ea);
     assert!(ec < 0.001, "variant (c) differs by {:.5} %", 100.0 * ec);
+}
+
+/// Support motion (vertical, lateral) as a function of time.
+struct Shaking<'a>(&'a dyn Fn(f64) -> [f64; 2]);
+
+impl vbcv::solver::coupled::EnvironmentInput for Shaking<'_> {
+    fn ground_acceleration(&self, t: f64) -> [f64; 2] {
+        (self.0)(t)
+    }
+    fn add_bridge_modal_force(&self, _: f64, _: &mut [f64]) {}
+    fn add_vehicle_force(&self, _: usize, _: f64, _: f64, _: f64, _: &mut [f64]) {}
+}
+
+/// The parked container vehicle of the frequency test, in the time domain
+/// and through the real stepper (`CoupledStepper`, kinematic contact,
+/// modes plus static residual flexibility), against the same directly
+/// assembled full FE model (vehicle as elements, stiff contact links)
+/// integrated by a separately written average-acceleration Newmark
+/// (`newmark_base_excited`): both undamped, shaken by two support pulses
+/// (vertical, lateral) from rest and then vibrating freely.
+#[test]
+fn parked_container_vehicle_through_the_stepper_matches_the_full_fe_model() {
+    use crate::support::full_coupled_reference::newmark_base_excited;
+    use vbcv::response::HistoryRecorder;
+    use vbcv::solver::coupled::{
+        ApproachJoint, CoupledProblem, CoupledStepper, Kinematics, PlacedVehicle, RunStatus,
+        SmoothTrack,
+    };
+    use vbcv::solver::newmark::Newmark;
+    let bridge = prepare_bridge(&BridgeSpec::ActTruss(Box::new(ActTrussParams {
+        damping_ratio: 0.0,
+        ..ActTrussParams::default()
+    })))
+    .expect("act-truss");
+    let p = ContainerVehicleParams {
+        half_bogie_distance: 4.05,
+        half_wheelbase: 1.35,
+        primary_cx: 0.0,
+        primary_cy: 0.0,
+        primary_cz: 0.0,
+        secondary_cx: 0.0,
+        secondary_cy: 0.0,
+        secondary_cz: 0.0,
+        ..ContainerVehicleParams::default()
+    };
+    let (line, centre) = (1u32, 16.2);
+    let veh = VehicleMatrices::container_vehicle(&p, G);
+    assert!(veh.c_vv.iter().all(|&c| c == 0.0));
+    // Pulses A sin(2πt/T) sin²(πt/T) for t ≤ T: vertical 0.8 m/s², T =
+    // 0.2 s (near the first vertical mode); lateral 1.5 m/s², T = 0.5 s.
+    let pulse = |t: f64, a: f64, tp: f64| {
+        if t >= tp {
+            0.0
+        } else {
+            let s = (std::f64::consts::PI * t / tp).sin();
+            a * (TWO_PI * t / tp).sin() * s * s
+        }
+    };
+    let ground = |t: f64| [pulse(t, 0.8, 0.2), pulse(t, 1.5, 0.5)];
+    let (dt, steps) = (0.001, 2500);
+    // The full model.
+    let mut full_model = bridge.model.clone();
+    let body = full_model.nodes.len();
+    add_container_vehicle(&mut full_model, &p, veh.half_contact, line, centre, 1.0e12);
+    let full_asm = assemble(&full_model).expect("full model assembles");
+    let map = &full_asm.dof_map;
+    let mid = bridge.model.midspan_nodes[0];
+    let wheels: Vec<(usize, usize, f64)> = full_model
+        .elements
+        .iter()
+        .filter(|e| e.group == "wheel-rail-vertical")
+        .map(|e| match e.kind {
+            ElementKind::Link { stiffness, .. } => (e.nodes[0], e.nodes[1], stiffness[1]),
+            _ => unreachable!(),
+        })
+        .collect();
+    assert_eq!(wheels.len(), 8);
+    // Per step: mid-span (vertical, lateral) displacement, body (vertical,
+    // lateral) absolute acceleration, the 8 dynamic wheel loads (down).
+    let mut full: Vec<Vec<f64>> = Vec::new();
+    newmark_base_excited(&full_asm, dt, steps, &ground, &mut |t, u, ua| {
+        let at = |v: &[f64], n: usize, d: usize| map.eq(n, d).map_or(0.0, |e| v[e]);
+        let ag = ground(t);
+        let mut row = vec![
+            at(u, mid, 1),
+            at(u, mid, 2),
+            at(ua, body, 1) + ag[0],
+            at(ua, body, 2) + ag[1],
+        ];
+        // Link force on the rail node (upward) k (u_wheel − u_rail).
+        row.extend(
+            wheels
+                .iter()
+                .map(|&(w, r, k)| -k * (at(u, w, 1) - at(u, r, 1))),
+        );
+        full.push(row);
+    });
+    let mut summary = Vec::new();
+    for fmax in [20.0, 40.0, 80.0] {
+        let basis = modal_analysis(
+            &bridge.model,
+            &bridge.assembled,
+            ModeRequest::MaxFrequency(fmax),
+        )
+        .expect("modes");
+        let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
+        let vehicles = [PlacedVehicle {
+            matrices: veh.clone(),
+            // Parked: a creeping speed that moves it 2.5 nm in the run.
+            kinematics: Kinematics {
+                entry: centre,
+                speed: 1e-9,
+                sign: 1.0,
+                stop: None,
+            },
+            line,
+            hunting_index: None,
+        }];
+        let problem = CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: &modal,
+            vehicles: &vehicles,
+            newmark: Newmark::new(dt, 0.5, 0.25),
+            steps,
+            approach: ApproachJoint {
+                transition: 3.0,
+                rail_bending: 2.0,
+            },
+            initial_modal_state: None,
+        };
+        let mut rec = HistoryRecorder::default();
+        let status =
+            CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Shaking(&ground), &mut rec);
+        assert_eq!(status, RunStatus::Ok);
+        assert_eq!(rec.steps.len(), full.len());
+        let s0 = &rec.steps[0];
+        let st: Vec<Vec<f64>> = rec
+            .steps
+            .iter()
+            .map(|s| {
+                let mut row = vec![
+                    s.midspan_vert_disp[0] - s0.midspan_vert_disp[0],
+                    s.midspan_lat_disp[0] - s0.midspan_lat_disp[0],
+                    s.body_vert_acc[0],
+                    s.body_lat_acc[0],
+                ];
+                for (i, c) in s.contact.iter().enumerate() {
+                    let p0 = 0.5 * veh.wheelsets[i].static_load;
+                    row.push(c.1 - p0);
+                    row.push(c.2 - p0);
+                }
+                row
+            })
+            .collect();
+        // max |Δ| / peak per quantity (the wheel loads together).
+        let err = |cols: std::ops::Range<usize>| {
+            let (mut d, mut pk) = (0.0f64, 0.0f64);
+            for (a, b) in st.iter().zip(&full) {
+                for c in cols.clone() {
+                    d = d.max((a[c] - b[c]).abs());
+                    pk = pk.max(b[c].abs());
+                }
+            }
+            d / pk
+        };
+        let e = [err(0..1), err(1..2), err(2..3), err(3..4), err(4..12)];
+        println!(
+            "parked vehicle, stepper with modes to {fmax} Hz ({} modes) vs full FE: history \
+             difference / peak: mid-span vertical {:.2e}, lateral {:.2e}; body vertical acc \
+             {:.2e}, lateral {:.2e}; wheel loads {:.2e}",
+            basis.len(),
+            e[0],
+            e[1],
+            e[2],
+            e[3],
+            e[4]
+        );
+        summary.push(e);
+    }
+    // Measured (history difference / peak), modes to 20, 40, 80 Hz:
+    // mid-span vertical 2.6e-3, 4.5e-4, 1.4e-5; lateral 1.1e-4, 1.4e-5,
+    // 1.1e-5; body vertical acceleration 2.9e-3, 3.1e-4, 3.5e-5; lateral
+    // 3.8e-5, 1.0e-5, 8.5e-6; wheel loads 5.6e-3, 4.4e-3, 4.2e-3 (their
+    // floor: the full model's wheelsets on the 10¹² N/m contact links
+    // vibrate at kHz, undamped by the trapezoidal rule at 1 ms).
+    let tol = [
+        [8e-3, 4e-4, 9e-3, 1.2e-4, 1.7e-2],
+        [1.5e-3, 5e-5, 1e-3, 3e-5, 1.3e-2],
+        [5e-5, 4e-5, 1.2e-4, 3e-5, 1.3e-2],
+    ];
+    for (e, t) in summary.iter().zip(&tol) {
+        for (q, (&eq, &tq)) in e.iter().zip(t).enumerate() {
+            assert!(eq < tq, "quantity {q}: {eq:.3e} (tolerance {tq:.1e})");
+        }
+    }
+    for (q, (&e40, &e20)) in summary[1].iter().zip(&summary[0]).take(4).enumerate() {
+        assert!(e40 < 0.4 * e20, "quantity {q} must converge with modes");
+    }
 }
