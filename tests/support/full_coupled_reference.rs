@@ -434,36 +434,112 @@ fn lu(a: DMatrix<f64>, b: DVector<f64>) -> DVector<f64> {
         .expect("the reference's step system is regular")
 }
 
-impl FullCoupled<'_> {
-    /// Integrate from the static state at t = 0 (no wheel may touch the
-    /// bridge then) over `steps` steps; `ground` gives the (vertical,
-    /// lateral) ground acceleration.
-    #[allow(clippy::needless_range_loop)]
-    pub fn run(&self, track: &dyn TrackInput, ground: &dyn Fn(f64) -> [f64; 2]) -> Vec<RefStep> {
-        let pb = self.bridge;
-        let (model, a) = (&pb.model, &pb.assembled);
-        let n = a.dof_map.len();
-        let nm = Nm::new(self.dt);
-        let (alpha, beta) = self.rayleigh;
-        // K_eff = a₀M + a₁(αM + βK + C_l) + K.
-        let mut trip = Vec::new();
-        for (mat, f) in [
-            (&a.stiffness, 1.0 + nm.a1 * beta),
-            (&a.mass, nm.a0 + nm.a1 * alpha),
-            (&a.link_damping, nm.a1),
-        ] {
-            let s = mat.symbolic();
-            for j in 0..n {
-                let r = s.col_range(j);
-                for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
-                    trip.push(Triplet::new(i, j, f * v));
-                }
+/// The bridge condensed on the rail DOFs and the bearing pairs for one
+/// step size: K_eff (and K for the static start) factorised, and the
+/// compliances H_rr = E_rᵀ K_eff⁻¹ E_r, H_rB = E_rᵀ K_eff⁻¹ Bᵀ and G_BB =
+/// B K_eff⁻¹ Bᵀ.
+struct Condensed {
+    solver: SpdSolver,
+    stat: SpdSolver,
+    /// Rail DOFs (uy, uz, ry, rz of every rail node) and each equation's
+    /// index among them.
+    rail_eq: Vec<usize>,
+    local: Vec<usize>,
+    /// Bearing rows B (δ = B u), two per bearing, and how many take part
+    /// in the iteration (0 without bilinear bearings).
+    brows: Vec<Vec<(usize, f64)>>,
+    nb2: usize,
+    h_rr: Vec<f64>,
+    h_rb: Vec<f64>,
+    g_bb: Vec<f64>,
+    /// M ι of a rigid ground translation (vertical, lateral).
+    m_iota: [Vec<f64>; 2],
+}
+
+fn dotrow(row: &[(usize, f64)], u: &[f64]) -> f64 {
+    row.iter().map(|&(e, w)| w * u[e]).sum::<f64>()
+}
+
+/// K_eff = a₀M + a₁(αM + βK + C_l) + K.
+fn keff_matrix(
+    a: &vbcv::model::assembly::Assembled,
+    nm: &Nm,
+    (alpha, beta): (f64, f64),
+) -> SparseColMat<usize, f64> {
+    let n = a.dof_map.len();
+    let mut trip = Vec::new();
+    for (mat, f) in [
+        (&a.stiffness, 1.0 + nm.a1 * beta),
+        (&a.mass, nm.a0 + nm.a1 * alpha),
+        (&a.link_damping, nm.a1),
+    ] {
+        let s = mat.symbolic();
+        for j in 0..n {
+            let r = s.col_range(j);
+            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                trip.push(Triplet::new(i, j, f * v));
             }
         }
-        let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
-        let solver = SpdSolver::factor(keff.as_ref()).expect("factor K_eff");
+    }
+    SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff")
+}
+
+/// Where the dense step unknowns z = [x (every vehicle), η, r_p] are.
+struct Layout {
+    xoff: Vec<usize>,
+    coff: Vec<usize>,
+    nxv: Vec<usize>,
+    nv: Vec<usize>,
+    nx: usize,
+    m: usize,
+    nz: usize,
+}
+
+impl Layout {
+    /// The index in z of the wheelset DOF behind contact coordinate `gc`.
+    fn sidx(&self, gc: usize) -> usize {
+        let vi = self.coff.iter().rposition(|&o| o <= gc).expect("vehicle");
+        self.xoff[vi] + self.nv[vi] + (gc - self.coff[vi])
+    }
+}
+
+/// The state: bridge (u, u̇, ü), per vehicle its DOFs and its contact
+/// coordinates η (each as [value, velocity, acceleration]), the bearings'
+/// plastic deformations.
+struct State {
+    u: Vec<f64>,
+    ud: Vec<f64>,
+    ua: Vec<f64>,
+    x: Vec<[Vec<f64>; 3]>,
+    eta: Vec<[Vec<f64>; 3]>,
+    up: Vec<[f64; 2]>,
+}
+
+/// One step's contact rows over the rail DOFs (local indices), r and ṙ.
+struct Contacts {
+    wrows: Vec<Vec<(usize, f64)>>,
+    r: Vec<f64>,
+    rdot: Vec<f64>,
+}
+
+/// One step's dense system: the linear rows A z = b, the contact force
+/// f_r = f_c + kce (s − η) (linear in z), and what the bearing rows need.
+struct StepSystem {
+    am: DMatrix<f64>,
+    bv: DVector<f64>,
+    kce: Vec<f64>,
+    fc: Vec<f64>,
+    g_wb: Vec<f64>,
+    delta0: Vec<f64>,
+}
+
+impl FullCoupled<'_> {
+    fn condense(&self, nm: &Nm) -> Condensed {
+        let (model, a) = (&self.bridge.model, &self.bridge.assembled);
+        let n = a.dof_map.len();
+        let solver =
+            SpdSolver::factor(keff_matrix(a, nm, self.rayleigh).as_ref()).expect("factor K_eff");
         let stat = SpdSolver::factor(a.stiffness.as_ref()).expect("factor K");
-        // Rail DOFs (uy, uz, ry, rz of every rail node) and bearing rows.
         let mut rail_eq = Vec::new();
         let mut local = vec![usize::MAX; n];
         for rail in &model.rails {
@@ -494,11 +570,6 @@ impl FullCoupled<'_> {
             }
         }
         let nb2 = if self.bilinear { brows.len() } else { 0 };
-        let dotrow = |row: &[(usize, f64)], u: &[f64]| -> f64 {
-            row.iter().map(|&(e, w)| w * u[e]).sum::<f64>()
-        };
-        // Compliances: H_rr = E_rᵀ K_eff⁻¹ E_r, H_rB = E_rᵀ K_eff⁻¹ Bᵀ,
-        // G_BB = B K_eff⁻¹ Bᵀ.
         let mut h_rr = vec![0.0; nr * nr];
         let mut col = vec![0.0; n];
         for j in 0..nr {
@@ -524,7 +595,6 @@ impl FullCoupled<'_> {
                 g_bb[i * nb2 + j] = dotrow(&brows[i], &col);
             }
         }
-        // Influence vectors of a rigid ground translation.
         let mut m_iota = [vec![0.0; n], vec![0.0; n]];
         for (slot, d) in [(0usize, 1usize), (1, 2)] {
             let iota: Vec<f64> = a
@@ -535,94 +605,334 @@ impl FullCoupled<'_> {
                 .collect();
             sparse_mul(&a.mass, &iota, &mut m_iota[slot]);
         }
-        let lrb: Option<LrbParams> = model.bearings.first().map(|b| b.params);
-        let vm: Vec<VehModel> = self.vehicles.iter().map(veh_model).collect();
-        let nveh = vm.len();
-        let mut xoff = Vec::new();
-        let mut coff = Vec::new();
-        let (mut nx, mut m) = (0, 0);
-        for v in &vm {
-            xoff.push(nx);
-            coff.push(m);
-            nx += v.nv + v.nw;
-            m += v.nw;
+        Condensed {
+            solver,
+            stat,
+            rail_eq,
+            local,
+            brows,
+            nb2,
+            h_rr,
+            h_rb,
+            g_bb,
+            m_iota,
         }
-        let nz = nx + m + nb2;
-        // State.
-        let (mut u, mut ud, mut ua) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let mut x: Vec<[Vec<f64>; 3]> = vm
-            .iter()
-            .map(|v| std::array::from_fn(|_| vec![0.0; v.nv + v.nw]))
-            .collect();
-        let mut eta: Vec<[Vec<f64>; 3]> = vm
-            .iter()
-            .map(|v| std::array::from_fn(|_| vec![0.0; v.nw]))
-            .collect();
-        let mut up = vec![[0.0; 2]; brows.len() / 2];
-        let centre = |vi: usize, t: f64| {
+    }
+
+    /// Position of wheelset `j` of vehicle `vi` at t.
+    fn wx(&self, vi: usize, j: usize, t: f64) -> f64 {
+        let rv = &self.vehicles[vi];
+        rv.entry + rv.sign * rv.speed * t + rv.sign * rv.matrices.wheelsets[j].offset
+    }
+
+    /// The static state at t = 0: the bridge under −M ι a_g(0) alone, each
+    /// vehicle on rigid ground under its r(0) and −M ι a_g(0).
+    fn static_start(
+        &self,
+        cb: &Condensed,
+        vm: &[VehModel],
+        st: &mut State,
+        track: &dyn TrackInput,
+        ag: [f64; 2],
+    ) {
+        let pb = self.bridge;
+        for e in 0..st.u.len() {
+            st.u[e] = -cb.m_iota[0][e] * ag[0] - cb.m_iota[1][e] * ag[1];
+        }
+        cb.stat.solve_in_place(&mut st.u);
+        for (vi, v) in vm.iter().enumerate() {
             let rv = &self.vehicles[vi];
-            rv.entry + rv.sign * rv.speed * t
-        };
-        let wx = |vi: usize, j: usize, t: f64| {
-            let rv = &self.vehicles[vi];
-            centre(vi, t) + rv.sign * rv.matrices.wheelsets[j].offset
-        };
-        let mut out = Vec::with_capacity(self.steps + 1);
-        // Static state at t = 0: the bridge under −M ι a_g(0) alone, each
-        // vehicle on rigid ground under its r(0) and −M ι a_g(0).
+            for j in 0..rv.matrices.wheelsets.len() {
+                let (rows, _) = wheelset(pb, rv, j, self.wx(vi, j, 0.0), self.joint, track);
+                assert!(
+                    rows.iter().all(|(_, r)| r.is_empty()),
+                    "a wheel touches the bridge at t = 0"
+                );
+            }
+            let r = r_vector(pb, rv, &|j| self.wx(vi, j, 0.0), self.joint, track);
+            let mut rhs = DVector::zeros(v.nv + v.nw);
+            for i in 0..v.nv + v.nw {
+                rhs[i] = -v.m_iota[0][i] * ag[0] - v.m_iota[1][i] * ag[1];
+            }
+            for c in 0..v.nw {
+                rhs[v.nv + c] += v.kc[c] * r[c];
+            }
+            st.x[vi][0] = lu(v.k.clone(), rhs).as_slice().to_vec();
+        }
+        if let Some(p) = pb.model.bearings.first().map(|b| b.params)
+            && self.bilinear
         {
-            let ag = ground(0.0);
-            for e in 0..n {
-                u[e] = -m_iota[0][e] * ag[0] - m_iota[1][e] * ag[1];
+            for (bi, pair) in cb.brows.chunks(2).enumerate() {
+                let d = [dotrow(&pair[0], &st.u), dotrow(&pair[1], &st.u)];
+                let (_, _, upn) = law_again(&p, st.up[bi], d);
+                assert_eq!(upn, st.up[bi], "a bearing yields in the static state");
             }
-            stat.solve_in_place(&mut u);
-            for (vi, v) in vm.iter().enumerate() {
-                let rv = &self.vehicles[vi];
-                for j in 0..rv.matrices.wheelsets.len() {
-                    let (rows, _) = wheelset(pb, rv, j, wx(vi, j, 0.0), self.joint, track);
-                    assert!(
-                        rows.iter().all(|(_, r)| r.is_empty()),
-                        "a wheel touches the bridge at t = 0"
-                    );
+        }
+    }
+
+    /// The contact rows, r and ṙ = ẋ r′ (central differences over ±0.1 m,
+    /// docs/DESIGN.md §3.3) of every wheelset at t.
+    fn contacts(&self, cb: &Condensed, lay: &Layout, t: f64, track: &dyn TrackInput) -> Contacts {
+        const H: f64 = 0.1;
+        let m = lay.m;
+        let mut c = Contacts {
+            wrows: vec![Vec::new(); m],
+            r: vec![0.0; m],
+            rdot: vec![0.0; m],
+        };
+        for (vi, rv) in self.vehicles.iter().enumerate() {
+            let xdot = rv.sign * rv.speed;
+            for j in 0..rv.matrices.wheelsets.len() {
+                let xw = self.wx(vi, j, t);
+                let (rows, r0) = wheelset(self.bridge, rv, j, xw, self.joint, track);
+                let (_, rm) = wheelset(self.bridge, rv, j, xw - H, self.joint, track);
+                let (_, rp) = wheelset(self.bridge, rv, j, xw + H, self.joint, track);
+                let co = lay.coff[vi];
+                for (k, row) in rows {
+                    c.wrows[co + k] = row.iter().map(|&(e, w)| (cb.local[e], w)).collect();
                 }
-                let r = r_vector(pb, rv, &|j| wx(vi, j, 0.0), self.joint, track);
-                let mut rhs = DVector::zeros(v.nv + v.nw);
-                for i in 0..v.nv + v.nw {
-                    rhs[i] = -v.m_iota[0][i] * ag[0] - v.m_iota[1][i] * ag[1];
-                }
-                for c in 0..v.nw {
-                    rhs[v.nv + c] += v.kc[c] * r[c];
-                }
-                x[vi][0] = lu(v.k.clone(), rhs).as_slice().to_vec();
-            }
-            if let Some(p) = &lrb
-                && self.bilinear
-            {
-                for (bi, pair) in brows.chunks(2).enumerate() {
-                    let d = [dotrow(&pair[0], &u), dotrow(&pair[1], &u)];
-                    let (_, _, upn) = law_again(p, up[bi], d);
-                    assert_eq!(upn, up[bi], "a bearing yields in the static state");
+                for ((&(k, v0), &(_, vm_)), &(_, vp)) in r0.iter().zip(&rm).zip(&rp) {
+                    c.r[co + k] = v0;
+                    c.rdot[co + k] = xdot * (vp - vm_) / (2.0 * H);
                 }
             }
         }
+        c
+    }
+
+    /// The step's dense system over z = [x, η, r_p]: vehicle rows Ŝ x −
+    /// E kce η = b_x + E[K_c r + C_c (ṙ − h_c,η)] and contact rows η − G f_r
+    /// + G_WB r_p = η₀ with G = W H_rr Wᵀ, G_WB = W H_rB, η₀ = W u₀.
+    #[allow(clippy::too_many_arguments)]
+    fn step_system(
+        &self,
+        nm: &Nm,
+        cb: &Condensed,
+        lay: &Layout,
+        vm: &[VehModel],
+        st: &State,
+        ct: &Contacts,
+        u0: &[f64],
+        ag: [f64; 2],
+    ) -> StepSystem {
+        let (m, nb2, nr, nx) = (lay.m, cb.nb2, cb.rail_eq.len(), lay.nx);
+        let w = &ct.wrows;
+        let mut g = vec![0.0; m * m];
+        for i in 0..m {
+            for j in 0..m {
+                let mut s = 0.0;
+                for &(p, wp) in &w[i] {
+                    for &(q, wq) in &w[j] {
+                        s += wp * wq * cb.h_rr[p * nr + q];
+                    }
+                }
+                g[i * m + j] = s;
+            }
+        }
+        let mut g_wb = vec![0.0; m * nb2];
+        for i in 0..m {
+            for bb in 0..nb2 {
+                g_wb[i * nb2 + bb] = w[i].iter().map(|&(p, wt)| wt * cb.h_rb[p * nb2 + bb]).sum();
+            }
+        }
+        let eta0: Vec<f64> = (0..m)
+            .map(|i| w[i].iter().map(|&(p, wt)| wt * u0[cb.rail_eq[p]]).sum())
+            .collect();
+        let delta0: Vec<f64> = (0..nb2).map(|i| dotrow(&cb.brows[i], u0)).collect();
+        let mut am = DMatrix::<f64>::zeros(lay.nz, lay.nz);
+        let mut bv = DVector::<f64>::zeros(lay.nz);
+        let mut kce = vec![0.0; m];
+        let mut fc = vec![0.0; m];
+        for (vi, v) in vm.iter().enumerate() {
+            let (xo, co, nxv) = (lay.xoff[vi], lay.coff[vi], lay.nxv[vi]);
+            let x = &st.x[vi];
+            let mut hmx = vec![0.0; nxv];
+            let mut hcx = vec![0.0; nxv];
+            for i in 0..nxv {
+                (hmx[i], hcx[i]) = nm.hist(x[0][i], x[1][i], x[2][i]);
+            }
+            let s = &v.m * nm.a0 + &v.c * nm.a1 + &v.k;
+            let bx =
+                &v.m * DVector::from_column_slice(&hmx) + &v.c * DVector::from_column_slice(&hcx);
+            for i in 0..nxv {
+                for j in 0..nxv {
+                    am[(xo + i, xo + j)] = s[(i, j)];
+                }
+                bv[xo + i] = bx[i] - v.m_iota[0][i] * ag[0] - v.m_iota[1][i] * ag[1];
+            }
+            let eta = &st.eta[vi];
+            for c in 0..v.nw {
+                let gc = co + c;
+                let (_, hce) = nm.hist(eta[0][c], eta[1][c], eta[2][c]);
+                kce[gc] = v.kc[c] + nm.a1 * v.cc[c];
+                // Wheelset row: + K_c u_c + C_c u̇_c, u̇_c = a₁η − h_c,η + ṙ.
+                am[(xo + v.nv + c, nx + gc)] -= kce[gc];
+                bv[xo + v.nv + c] += v.kc[c] * ct.r[gc] + v.cc[c] * (ct.rdot[gc] - hce);
+                fc[gc] = -v.weight[c] - v.kc[c] * ct.r[gc] - v.cc[c] * (hcx[v.nv + c] - hce)
+                    + -v.cc[c] * ct.rdot[gc];
+            }
+        }
+        for i in 0..m {
+            let row = nx + i;
+            am[(row, row)] += 1.0;
+            bv[row] = eta0[i];
+            for j in 0..m {
+                let gij = g[i * m + j];
+                if gij == 0.0 {
+                    continue;
+                }
+                am[(row, nx + j)] += gij * kce[j];
+                am[(row, lay.sidx(j))] -= gij * kce[j];
+                bv[row] += gij * fc[j];
+            }
+            for bb in 0..nb2 {
+                am[(row, nx + m + bb)] += g_wb[i * nb2 + bb];
+            }
+        }
+        StepSystem {
+            am,
+            bv,
+            kce,
+            fc,
+            g_wb,
+            delta0,
+        }
+    }
+
+    /// Newton on the bearing rows r_p − g(δ) = 0 with δ = δ₀ + G_BW f_r −
+    /// G_BB r_p and g(δ) = f(δ) − K_u δ, the exact Jacobian (one solve
+    /// without bilinear bearings); z and the new plastic deformations.
+    #[allow(clippy::needless_range_loop)]
+    fn newton(
+        &self,
+        cb: &Condensed,
+        lay: &Layout,
+        sys: &StepSystem,
+        up: &[[f64; 2]],
+        t: f64,
+    ) -> (DVector<f64>, Vec<[f64; 2]>) {
+        let (m, nb2, nx, nz) = (lay.m, cb.nb2, lay.nx, lay.nz);
+        let lrb = self.bridge.model.bearings.first().map(|b| b.params);
+        let (kce, g_wb, g_bb) = (&sys.kce, &sys.g_wb, &cb.g_bb);
+        let mut z = DVector::<f64>::zeros(nz);
+        let mut new_up = up.to_vec();
+        for bi in 0..nb2 / 2 {
+            let p = lrb.expect("bearings");
+            for c in 0..2 {
+                z[nx + m + 2 * bi + c] =
+                    -(p.elastic_stiffness - p.post_yield_stiffness) * up[bi][c];
+            }
+        }
+        if nb2 == 0 {
+            let dz = lu(sys.am.clone(), &sys.am * &z - &sys.bv);
+            return (z - dz, new_up);
+        }
+        let p = lrb.expect("bearings");
+        for it in 0..60 {
+            let mut jac = sys.am.clone();
+            let mut res = &sys.am * &z - &sys.bv;
+            let fr: Vec<f64> = (0..m)
+                .map(|j| sys.fc[j] + kce[j] * (z[lay.sidx(j)] - z[nx + j]))
+                .collect();
+            let delta: Vec<f64> = (0..nb2)
+                .map(|i| {
+                    sys.delta0[i] + (0..m).map(|j| g_wb[j * nb2 + i] * fr[j]).sum::<f64>()
+                        - (0..nb2)
+                            .map(|j| g_bb[i * nb2 + j] * z[nx + m + j])
+                            .sum::<f64>()
+                })
+                .collect();
+            let mut worst = 0.0f64;
+            for bi in 0..nb2 / 2 {
+                let (f, kt, upn) = law_again(&p, up[bi], [delta[2 * bi], delta[2 * bi + 1]]);
+                new_up[bi] = upn;
+                for c in 0..2 {
+                    let row = nx + m + 2 * bi + c;
+                    res[row] = z[row] - (f[c] - p.elastic_stiffness * delta[2 * bi + c]);
+                    worst = worst.max(res[row].abs());
+                    jac.row_mut(row).fill(0.0);
+                    jac[(row, row)] = 1.0;
+                    for c2 in 0..2 {
+                        let kk = kt[c][c2] - if c == c2 { p.elastic_stiffness } else { 0.0 };
+                        let i2 = 2 * bi + c2;
+                        // ∂δ_{i2}/∂z: G_BW kce on s (+), on η (−); −G_BB on r_p.
+                        for j in 0..m {
+                            let gk = g_wb[j * nb2 + i2] * kce[j];
+                            jac[(row, lay.sidx(j))] -= kk * gk;
+                            jac[(row, nx + j)] += kk * gk;
+                        }
+                        for j in 0..nb2 {
+                            jac[(row, nx + m + j)] += kk * g_bb[i2 * nb2 + j];
+                        }
+                    }
+                }
+            }
+            if it > 0 && worst <= 1e-9 * p.characteristic_strength {
+                return (z, new_up);
+            }
+            z -= lu(jac, res);
+        }
+        panic!("the reference's Newton did not converge at t = {t}");
+    }
+
+    /// Integrate from the static state at t = 0 (no wheel may touch the
+    /// bridge then) over `steps` steps; `ground` gives the (vertical,
+    /// lateral) ground acceleration.
+    pub fn run(&self, track: &dyn TrackInput, ground: &dyn Fn(f64) -> [f64; 2]) -> Vec<RefStep> {
+        let a = &self.bridge.assembled;
+        let n = a.dof_map.len();
+        let nm = Nm::new(self.dt);
+        let (alpha, beta) = self.rayleigh;
+        let cb = self.condense(&nm);
+        let vm: Vec<VehModel> = self.vehicles.iter().map(veh_model).collect();
+        let mut lay = Layout {
+            xoff: Vec::new(),
+            coff: Vec::new(),
+            nxv: vm.iter().map(|v| v.nv + v.nw).collect(),
+            nv: vm.iter().map(|v| v.nv).collect(),
+            nx: 0,
+            m: 0,
+            nz: 0,
+        };
+        for v in &vm {
+            lay.xoff.push(lay.nx);
+            lay.coff.push(lay.m);
+            lay.nx += v.nv + v.nw;
+            lay.m += v.nw;
+        }
+        lay.nz = lay.nx + lay.m + cb.nb2;
+        let (m, nx) = (lay.m, lay.nx);
+        let mut st = State {
+            u: vec![0.0; n],
+            ud: vec![0.0; n],
+            ua: vec![0.0; n],
+            x: vm
+                .iter()
+                .map(|v| std::array::from_fn(|_| vec![0.0; v.nv + v.nw]))
+                .collect(),
+            eta: vm
+                .iter()
+                .map(|v| std::array::from_fn(|_| vec![0.0; v.nw]))
+                .collect(),
+            up: vec![[0.0; 2]; cb.brows.len() / 2],
+        };
+        self.static_start(&cb, &vm, &mut st, track, ground(0.0));
         let mut fr_all = vec![0.0; m];
-        out.push(self.output(0.0, ground(0.0), (&u, &ua), &x, &eta, &fr_all, &brows, &vm));
+        let mut out = Vec::with_capacity(self.steps + 1);
+        out.push(self.output(0.0, ground(0.0), &st, &fr_all, &cb.brows, &vm));
         let (mut hm, mut hc, mut rhs_b, mut tmp) =
             (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        const H: f64 = 0.1;
         for step in 1..=self.steps {
             let t = step as f64 * self.dt;
             let ag = ground(t);
             // Bridge right-hand side F + M h_m + C h_c and u₀ = K_eff⁻¹ of it.
             for e in 0..n {
-                let (m_, c_) = nm.hist(u[e], ud[e], ua[e]);
-                hm[e] = m_;
-                hc[e] = c_;
+                (hm[e], hc[e]) = nm.hist(st.u[e], st.ud[e], st.ua[e]);
             }
             sparse_mul(&a.mass, &hm, &mut rhs_b);
             sparse_mul(&a.mass, &hc, &mut tmp);
             for e in 0..n {
-                rhs_b[e] += alpha * tmp[e] - m_iota[0][e] * ag[0] - m_iota[1][e] * ag[1];
+                rhs_b[e] += alpha * tmp[e] - cb.m_iota[0][e] * ag[0] - cb.m_iota[1][e] * ag[1];
             }
             sparse_mul(&a.stiffness, &hc, &mut tmp);
             for e in 0..n {
@@ -633,246 +943,85 @@ impl FullCoupled<'_> {
                 rhs_b[e] += tmp[e];
             }
             let mut u0 = rhs_b.clone();
-            solver.solve_in_place(&mut u0);
-            // Contact rows over the rail DOFs (local indices), r and ṙ.
-            let mut wrows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
-            let mut r = vec![0.0; m];
-            let mut rdot = vec![0.0; m];
-            for vi in 0..nveh {
-                let rv = &self.vehicles[vi];
-                let xdot = rv.sign * rv.speed;
-                for j in 0..rv.matrices.wheelsets.len() {
-                    let xw = wx(vi, j, t);
-                    let (rows, r0) = wheelset(pb, rv, j, xw, self.joint, track);
-                    let (_, rm) = wheelset(pb, rv, j, xw - H, self.joint, track);
-                    let (_, rp) = wheelset(pb, rv, j, xw + H, self.joint, track);
-                    for (c, row) in rows {
-                        wrows[coff[vi] + c] = row.iter().map(|&(e, w)| (local[e], w)).collect();
-                    }
-                    for ((&(c, v0), &(_, vm_)), &(_, vp)) in r0.iter().zip(&rm).zip(&rp) {
-                        r[coff[vi] + c] = v0;
-                        rdot[coff[vi] + c] = xdot * (vp - vm_) / (2.0 * H);
-                    }
-                }
-            }
-            // G = W H_rr Wᵀ, G_WB = W H_rB, η₀ = W u₀, δ₀ = B u₀.
-            let mut g = vec![0.0; m * m];
-            for i in 0..m {
-                for j in 0..m {
-                    let mut s = 0.0;
-                    for &(p, wp) in &wrows[i] {
-                        for &(q, wq) in &wrows[j] {
-                            s += wp * wq * h_rr[p * nr + q];
-                        }
-                    }
-                    g[i * m + j] = s;
-                }
-            }
-            let mut g_wb = vec![0.0; m * nb2];
-            for i in 0..m {
-                for bb in 0..nb2 {
-                    g_wb[i * nb2 + bb] =
-                        wrows[i].iter().map(|&(p, w)| w * h_rb[p * nb2 + bb]).sum();
-                }
-            }
-            let eta0: Vec<f64> = (0..m)
-                .map(|i| wrows[i].iter().map(|&(p, w)| w * u0[rail_eq[p]]).sum())
-                .collect();
-            let delta0: Vec<f64> = (0..nb2).map(|i| dotrow(&brows[i], &u0)).collect();
-            // The linear rows A z = b over z = [x, η, r_p], and the contact
-            // force f_r = f_c + kce (s − η) (linear in z).
-            let mut am = DMatrix::<f64>::zeros(nz, nz);
-            let mut bv = DVector::<f64>::zeros(nz);
-            let mut kce = vec![0.0; m];
-            let mut fc = vec![0.0; m];
-            for (vi, v) in vm.iter().enumerate() {
-                let (xo, co) = (xoff[vi], coff[vi]);
-                let nxv = v.nv + v.nw;
-                let mut hmx = vec![0.0; nxv];
-                let mut hcx = vec![0.0; nxv];
-                for i in 0..nxv {
-                    let (p, q) = nm.hist(x[vi][0][i], x[vi][1][i], x[vi][2][i]);
-                    hmx[i] = p;
-                    hcx[i] = q;
-                }
-                let s = &v.m * nm.a0 + &v.c * nm.a1 + &v.k;
-                let bx = &v.m * DVector::from_column_slice(&hmx)
-                    + &v.c * DVector::from_column_slice(&hcx);
-                for i in 0..nxv {
-                    for j in 0..nxv {
-                        am[(xo + i, xo + j)] = s[(i, j)];
-                    }
-                    bv[xo + i] = bx[i] - v.m_iota[0][i] * ag[0] - v.m_iota[1][i] * ag[1];
-                }
-                for c in 0..v.nw {
-                    let gc = co + c;
-                    let (_, hce) = nm.hist(eta[vi][0][c], eta[vi][1][c], eta[vi][2][c]);
-                    kce[gc] = v.kc[c] + nm.a1 * v.cc[c];
-                    // Wheelset row: + K_c u_c + C_c u̇_c, u̇_c = a₁η − h_c,η + ṙ.
-                    am[(xo + v.nv + c, nx + gc)] -= kce[gc];
-                    bv[xo + v.nv + c] += v.kc[c] * r[gc] + v.cc[c] * (rdot[gc] - hce);
-                    fc[gc] = -v.weight[c] - v.kc[c] * r[gc] - v.cc[c] * (hcx[v.nv + c] - hce)
-                        + -v.cc[c] * rdot[gc];
-                }
-            }
-            // Contact rows: η − G f_r + G_WB r_p = η₀.
-            let sidx = |gc: usize| -> usize {
-                let vi = coff.iter().rposition(|&o| o <= gc).expect("vehicle");
-                xoff[vi] + vm[vi].nv + (gc - coff[vi])
-            };
-            for i in 0..m {
-                let row = nx + i;
-                am[(row, row)] += 1.0;
-                bv[row] = eta0[i];
-                for j in 0..m {
-                    let gij = g[i * m + j];
-                    if gij == 0.0 {
-                        continue;
-                    }
-                    am[(row, nx + j)] += gij * kce[j];
-                    am[(row, sidx(j))] -= gij * kce[j];
-                    bv[row] += gij * fc[j];
-                }
-                for bb in 0..nb2 {
-                    am[(row, nx + m + bb)] += g_wb[i * nb2 + bb];
-                }
-            }
-            // Newton on the bearing rows r_p − g(δ) = 0, δ = δ₀ + G_BW f_r −
-            // G_BB r_p, g(δ) = f(δ) − K_u δ.
-            let mut z = DVector::<f64>::zeros(nz);
-            let mut new_up = up.clone();
-            for bi in 0..nb2 / 2 {
-                for c in 0..2 {
-                    let p = lrb.expect("bearings");
-                    z[nx + m + 2 * bi + c] =
-                        -(p.elastic_stiffness - p.post_yield_stiffness) * up[bi][c];
-                }
-            }
-            let mut converged = nb2 == 0;
-            for it in 0..60 {
-                let mut jac = am.clone();
-                let mut res = &am * &z - &bv;
-                if nb2 > 0 {
-                    let p = lrb.expect("bearings");
-                    let fr: Vec<f64> = (0..m)
-                        .map(|j| fc[j] + kce[j] * (z[sidx(j)] - z[nx + j]))
-                        .collect();
-                    let delta: Vec<f64> = (0..nb2)
-                        .map(|i| {
-                            delta0[i] + (0..m).map(|j| g_wb[j * nb2 + i] * fr[j]).sum::<f64>()
-                                - (0..nb2)
-                                    .map(|j| g_bb[i * nb2 + j] * z[nx + m + j])
-                                    .sum::<f64>()
-                        })
-                        .collect();
-                    let mut worst = 0.0f64;
-                    for bi in 0..nb2 / 2 {
-                        let (f, kt, upn) =
-                            law_again(&p, up[bi], [delta[2 * bi], delta[2 * bi + 1]]);
-                        new_up[bi] = upn;
-                        for c in 0..2 {
-                            let row = nx + m + 2 * bi + c;
-                            let gval = f[c] - p.elastic_stiffness * delta[2 * bi + c];
-                            res[row] = z[row] - gval;
-                            worst = worst.max(res[row].abs());
-                            for col in 0..nz {
-                                jac[(row, col)] = 0.0;
-                            }
-                            jac[(row, row)] = 1.0;
-                            for c2 in 0..2 {
-                                let kk =
-                                    kt[c][c2] - if c == c2 { p.elastic_stiffness } else { 0.0 };
-                                let i2 = 2 * bi + c2;
-                                // ∂δ_{i2}/∂z: G_BW kce on s (+), on η (−); −G_BB on r_p.
-                                for j in 0..m {
-                                    let gk = g_wb[j * nb2 + i2] * kce[j];
-                                    jac[(row, sidx(j))] -= kk * gk;
-                                    jac[(row, nx + j)] += kk * gk;
-                                }
-                                for j in 0..nb2 {
-                                    jac[(row, nx + m + j)] += kk * g_bb[i2 * nb2 + j];
-                                }
-                            }
-                        }
-                    }
-                    if it > 0 && worst <= 1e-9 * p.characteristic_strength {
-                        converged = true;
-                        break;
-                    }
-                }
-                let dz = lu(jac, res);
-                z -= dz;
-                if nb2 == 0 {
-                    break;
-                }
-            }
-            assert!(
-                converged,
-                "the reference's Newton did not converge at t = {t}"
-            );
-            up = new_up;
+            cb.solver.solve_in_place(&mut u0);
+            let ct = self.contacts(&cb, &lay, t, track);
+            let sys = self.step_system(&nm, &cb, &lay, &vm, &st, &ct, &u0, ag);
+            let (z, new_up) = self.newton(&cb, &lay, &sys, &st.up, t);
+            st.up = new_up;
             // The contact forces, then the whole bridge.
             for j in 0..m {
-                fr_all[j] = fc[j] + kce[j] * (z[sidx(j)] - z[nx + j]);
+                fr_all[j] = sys.fc[j] + sys.kce[j] * (z[lay.sidx(j)] - z[nx + j]);
             }
             let mut un = rhs_b.clone();
-            for i in 0..m {
-                for &(p, w) in &wrows[i] {
-                    un[rail_eq[p]] += w * fr_all[i];
+            for (row, f) in ct.wrows.iter().zip(&fr_all) {
+                for &(p, w) in row {
+                    un[cb.rail_eq[p]] += w * f;
                 }
             }
-            for bb in 0..nb2 {
-                for &(e, w) in &brows[bb] {
+            for (bb, row) in cb.brows.iter().take(cb.nb2).enumerate() {
+                for &(e, w) in row {
                     un[e] -= w * z[nx + m + bb];
                 }
             }
-            solver.solve_in_place(&mut un);
+            cb.solver.solve_in_place(&mut un);
             for e in 0..n {
-                ua[e] = nm.a0 * un[e] - hm[e];
-                ud[e] = nm.a1 * un[e] - hc[e];
-                u[e] = un[e];
+                st.ua[e] = nm.a0 * un[e] - hm[e];
+                st.ud[e] = nm.a1 * un[e] - hc[e];
+                st.u[e] = un[e];
             }
-            for (vi, v) in vm.iter().enumerate() {
-                for i in 0..v.nv + v.nw {
-                    let zn = z[xoff[vi] + i];
-                    let (p, q) = nm.hist(x[vi][0][i], x[vi][1][i], x[vi][2][i]);
-                    x[vi][2][i] = nm.a0 * zn - p;
-                    x[vi][1][i] = nm.a1 * zn - q;
-                    x[vi][0][i] = zn;
-                }
-                for c in 0..v.nw {
-                    let gc = coff[vi] + c;
-                    if wrows[gc].is_empty() {
-                        // On rigid ground the rail does not move.
-                        for s in 0..3 {
-                            eta[vi][s][c] = 0.0;
-                        }
-                        continue;
-                    }
-                    let zn = z[nx + gc];
-                    let (p, q) = nm.hist(eta[vi][0][c], eta[vi][1][c], eta[vi][2][c]);
-                    eta[vi][2][c] = nm.a0 * zn - p;
-                    eta[vi][1][c] = nm.a1 * zn - q;
-                    eta[vi][0][c] = zn;
-                }
-            }
-            out.push(self.output(t, ag, (&u, &ua), &x, &eta, &fr_all, &brows, &vm));
+            self.correct_vehicles(&nm, &lay, &ct, &z, &mut st);
+            out.push(self.output(t, ag, &st, &fr_all, &cb.brows, &vm));
         }
         out
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Newmark's corrector for the vehicles' DOFs and contact coordinates
+    /// (on rigid ground the rail does not move: η = 0 with its rates).
+    fn correct_vehicles(
+        &self,
+        nm: &Nm,
+        lay: &Layout,
+        ct: &Contacts,
+        z: &DVector<f64>,
+        st: &mut State,
+    ) {
+        for vi in 0..self.vehicles.len() {
+            let x = &mut st.x[vi];
+            for i in 0..lay.nxv[vi] {
+                let zn = z[lay.xoff[vi] + i];
+                let (p, q) = nm.hist(x[0][i], x[1][i], x[2][i]);
+                x[2][i] = nm.a0 * zn - p;
+                x[1][i] = nm.a1 * zn - q;
+                x[0][i] = zn;
+            }
+            let eta = &mut st.eta[vi];
+            for c in 0..lay.nxv[vi] - lay.nv[vi] {
+                let gc = lay.coff[vi] + c;
+                if ct.wrows[gc].is_empty() {
+                    for s in eta.iter_mut() {
+                        s[c] = 0.0;
+                    }
+                    continue;
+                }
+                let zn = z[lay.nx + gc];
+                let (p, q) = nm.hist(eta[0][c], eta[1][c], eta[2][c]);
+                eta[2][c] = nm.a0 * zn - p;
+                eta[1][c] = nm.a1 * zn - q;
+                eta[0][c] = zn;
+            }
+        }
+    }
+
     fn output(
         &self,
         t: f64,
         ag: [f64; 2],
-        (u, ua): (&[f64], &[f64]),
-        x: &[[Vec<f64>; 3]],
-        eta: &[[Vec<f64>; 3]],
+        st: &State,
         fr: &[f64],
         brows: &[Vec<(usize, f64)>],
         vm: &[VehModel],
     ) -> RefStep {
+        let (u, ua, x, eta) = (&st.u, &st.ua, &st.x, &st.eta);
         let pb = self.bridge;
         let (model, map) = (&pb.model, &pb.assembled.dof_map);
         let mut o = RefStep {

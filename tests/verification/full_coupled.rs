@@ -491,7 +491,8 @@ fn bilinear_bearings_under_el_centro_with_vehicles_match_the_full_fe_model() {
     // 3.0e-2, 2.0e-2 (peaks 1.8e-2, 8.3e-3, 5.7e-3, 4.5e-3); mid-span
     // vertical displacement ≤ 1.2e-3; car-body lateral acceleration ≤
     // 6.7e-3; wheel loads ≤ 1.9e-2 and lateral forces ≤ 2.8e-2 of their
-    // peaks.
+    // peaks; car-body vertical acceleration 8.0e-2, 0.15, 0.14, 4.8e-2
+    // (not asserted).
     let (bd, la) = (11, 4);
     for (i, m) in measured.iter().enumerate() {
         let (tb, tbp, ta, tap) = match i {
@@ -518,6 +519,13 @@ fn bilinear_bearings_under_el_centro_with_vehicles_match_the_full_fe_model() {
             m.peak[la] < tap,
             "case {i}: lateral peak {:.3e}",
             m.peak[la]
+        );
+        // ΔP/P and Q/P (0.31–0.52 and 0.89–1.85 under the earthquake):
+        // measured ≤ 1.7e-3 and ≤ 3.7e-3.
+        assert!(
+            m.ind[0] < 5e-3 && m.ind[1] < 1.2e-2,
+            "case {i}: {:?}",
+            m.ind
         );
         for (q, t) in [(0, 4e-3), (6, 2e-2), (7, 6e-2), (8, 8e-2)] {
             assert!(m.hist[q] < t, "case {i}: {} {:.3e}", NAMES[q], m.hist[q]);
