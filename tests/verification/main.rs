@@ -17,6 +17,7 @@ mod eigen_windows;
 mod elastic_contact;
 mod fe_verification;
 mod full_coupled;
+mod indicators;
 mod reliability_stats;
 mod similitude;
 mod track_shapes;

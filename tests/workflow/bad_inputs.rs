@@ -462,6 +462,19 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["limits.bridge_lat_acc_mps2", "-1"],
         ),
         Bad::new(
+            "zero-bearing-limit",
+            format!("{FAST_GRID}[limits]\nbearing_disp_m = 0.0\n"),
+            &["limits.bearing_disp_m", "0"],
+        ),
+        Bad::new(
+            "negative-deck-acceleration-band",
+            FAST_GRID.replace(
+                "modes = 4\n",
+                "modes = 4\ndeck_acceleration_band_hz = -30.0\n",
+            ),
+            &["case.solver.deck_acceleration_band_hz", "-30"],
+        ),
+        Bad::new(
             "unknown-limit",
             format!("{FAST_GRID}[limits]\nbridge_lat_acc = 1.0\n"),
             &["bridge_lat_acc"],
