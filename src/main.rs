@@ -492,17 +492,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let total = plan.cells.len() as u64 * plan.samples;
             let mine = total / sn as u64 + u64::from((si as u64) < total % sn as u64);
-            eprintln!(
-                "{}: {} cells × {} samples = {} samples ({} in shard {}/{}), seed {}",
-                plan.name,
-                plan.cells.len(),
-                plan.samples,
-                total,
-                mine,
-                si,
-                sn,
-                plan.seed
-            );
+            if plan.sampling.is_adaptive() || plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
+                eprintln!(
+                    "{}: {} cells, {}–{} samples per cell in rounds{}, seed {} (the estimate below is for every cell at the most)",
+                    plan.name,
+                    plan.cells.len(),
+                    plan.sampling.min,
+                    plan.sampling.max,
+                    if plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
+                        "; speed-limit search"
+                    } else {
+                        ""
+                    },
+                    plan.seed
+                );
+            } else {
+                eprintln!(
+                    "{}: {} cells × {} samples = {} samples ({} in shard {}/{}), seed {}",
+                    plan.name,
+                    plan.cells.len(),
+                    plan.samples,
+                    total,
+                    mine,
+                    si,
+                    sn,
+                    plan.seed
+                );
+            }
             // Every structure and every cell's run is set up and checked
             // before anything is written.
             let prepared = vbcv::sweep::prepare_sweep(&plan)?;

@@ -66,9 +66,14 @@ pub enum AxisSpec {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSweep {
-    /// Monte Carlo samples per cell [1].
-    #[serde(default = "one")]
-    pub samples: u64,
+    /// Monte Carlo samples per cell [1]: a count, or `{min, max}` for
+    /// adaptive sampling (docs/DESIGN.md §7, "Adaptive sampling").
+    #[serde(default)]
+    pub samples: SamplesSpec,
+    /// `"grid"` (every cell) or `"speed-limit"` (a search for each
+    /// group's highest safe speed, docs/DESIGN.md §7) ["grid"].
+    #[serde(default)]
+    pub mode: SweepMode,
     /// Base seed [1].
     #[serde(default = "one")]
     pub seed: u64,
@@ -188,8 +193,13 @@ pub struct SweepPlan {
     pub file: PathBuf,
     /// Cells.
     pub cells: Vec<Cell>,
-    /// Samples per cell.
+    /// Samples per cell: the fixed count, or with adaptive sampling the
+    /// most a cell may draw (`sampling.max`).
     pub samples: u64,
+    /// The sampling schedule (`min == max` for a fixed count).
+    pub sampling: Sampling,
+    /// Every cell, or the speed-limit search.
+    pub mode: SweepMode,
     /// Base seed.
     pub seed: u64,
     /// Limit overrides.
@@ -514,14 +524,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         message: e.to_string(),
     })?;
     let s = &raw.sweep;
-    if s.samples == 0 || s.samples > MAX_SAMPLES_PER_CELL {
-        return Err(Refusal::new(
-            "sweep.samples",
-            s.samples,
-            format!("must be from 1 to {MAX_SAMPLES_PER_CELL} samples per cell"),
-        )
-        .in_file(path));
-    }
+    let sampling = s.samples.validate(path)?;
     if s.batch == 0 {
         return Err(Refusal::new("sweep.batch", 0, "at least 1").in_file(path));
     }
@@ -598,18 +601,19 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         )
         .in_file(path));
     };
-    let samples_total = (total as u64).checked_mul(s.samples);
+    let samples_total = (total as u64).checked_mul(sampling.max);
     if samples_total.is_none_or(|n| n > MAX_SAMPLES) {
         return Err(Refusal::new(
             "sweep.samples",
-            s.samples,
+            s.samples.text(),
             format!(
                 "{total} cells × {} samples is more than {MAX_SAMPLES} samples in all",
-                s.samples
+                sampling.max
             ),
         )
         .in_file(path));
     }
+    adaptive::validate_mode(s.mode, &axes, path)?;
     // Cartesian product, last axis fastest.
     let mut cells = Vec::with_capacity(total);
     for index in 0..total {
@@ -697,7 +701,9 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
             .unwrap_or_else(|| "sweep".into()),
         file: path.to_path_buf(),
         cells,
-        samples: s.samples,
+        samples: sampling.max,
+        sampling,
+        mode: s.mode,
         seed: s.seed,
         limits: raw.limits,
         rule: s.rule,
@@ -708,6 +714,10 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         convergence_tolerance: s.convergence_tolerance,
     })
 }
+
+pub use adaptive::{SamplesSpec, Sampling, SweepMode};
+
+mod adaptive;
 
 /// The span (m) of a case's bridge.
 fn span_of(case: &Case) -> f64 {
@@ -1710,6 +1720,11 @@ pub fn run_prepared(
     }
     std::fs::create_dir_all(&parts_dir).map_err(io(&parts_dir))?;
     write_atomic(&stamp, hash_text.as_bytes()).map_err(|e| VbcvError::from_write(&stamp, e))?;
+    if plan.sampling.is_adaptive() || plan.mode == SweepMode::SpeedLimit {
+        // Rounds of batches per cell, or the speed-limit search
+        // (docs/DESIGN.md §7): their own runner, the same folder contract.
+        return adaptive::run(plan, prepared, opts, lock, notes, start, &limits);
+    }
     // This shard's items in global order, in batches: the k-th item of the
     // shard is the global item si + k·sn (cell-major), computed on demand.
     let n_items = shard_len(plan.cells.len() as u64 * plan.samples, (si, sn));
@@ -1892,6 +1907,7 @@ pub fn report(dir: &Path) -> Result<Vec<PathBuf>> {
         &m.grid,
         Some(&sp),
     )?);
+    adaptive::annotate(staging.path(), &raw)?;
     commit_set(staging, raw, set)
 }
 
@@ -1913,9 +1929,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     let mut all = Table::new();
     let mut first: Option<(serde_json::Value, ManifestIn)> = None;
     let mut shards = Vec::new();
+    let mut manifests = Vec::new();
     let (mut run, mut resumed, mut wall, mut threads) = (0u64, 0u64, 0.0f64, 0usize);
     for d in dirs {
         let (raw, m) = read_manifest(d)?;
+        manifests.push(raw.clone());
         let sp = d.join("samples.parquet");
         let (t, _) = read_parquet(&sp).map_err(|e| VbcvError::from_read(&sp, e))?;
         if all.columns.is_empty() {
@@ -1981,7 +1999,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     let expected = m.cells * m.samples_per_cell;
-    if expected as usize != all.rows() {
+    let adaptive = adaptive::is_adaptive_manifest(&raw);
+    if adaptive {
+        adaptive::check_merge(&manifests, cell, sample, &order)?;
+    } else if expected as usize != all.rows() {
         return Err(VbcvError::Invalid {
             file: PathBuf::from("vbcv merge"),
             key: "DIR".into(),
@@ -2041,5 +2062,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     mm["wall_time_s"] = serde_json::json!(wall);
     mm["threads"] = serde_json::json!(threads);
     mm["samples_per_second"] = serde_json::json!(if wall > 0.0 { run as f64 / wall } else { 0.0 });
+    if adaptive {
+        adaptive::merge_manifest(&mut mm, &manifests);
+        adaptive::annotate(staging.path(), &mm)?;
+    }
     commit_set(staging, mm, set)
 }
