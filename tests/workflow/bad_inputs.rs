@@ -393,6 +393,54 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["sweep.samples", "0"],
         ),
         Bad::new(
+            "adaptive-min-above-max",
+            FAST_GRID.replace("samples = 2", "samples = {min = 20, max = 10}"),
+            &["sweep.samples.min", "20", "max = 10"],
+        ),
+        Bad::new(
+            "adaptive-min-one",
+            FAST_GRID.replace("samples = 2", "samples = {min = 1, max = 10}"),
+            &["sweep.samples.min", "1", "at least 2"],
+        ),
+        Bad::new(
+            "adaptive-max-huge",
+            FAST_GRID.replace("samples = 2", "samples = {min = 10, max = 10000000}"),
+            &["sweep.samples.max", "10000000"],
+        ),
+        Bad::new(
+            "adaptive-unknown-key",
+            FAST_GRID.replace("samples = 2", "samples = {min = 10, maximum = 20}"),
+            &["sweep.samples", "maximum"],
+        ),
+        Bad::new(
+            "adaptive-min-missing",
+            FAST_GRID.replace("samples = 2", "samples = {max = 20}"),
+            &["sweep.samples", "min"],
+        ),
+        Bad::new(
+            "samples-text",
+            FAST_GRID.replace("samples = 2", "samples = \"many\""),
+            &["sweep.samples", "many"],
+        ),
+        Bad::new(
+            "speed-limit-one-speed",
+            FAST_GRID.replace(
+                "speed = [10.0, 20.0]\n",
+                "speed = [10.0]\nmode = \"speed-limit\"\n",
+            ),
+            &["sweep.mode", "speed-limit", "has 1"],
+        ),
+        Bad::new(
+            "speed-limit-no-speed-axis",
+            FAST_GRID.replace("speed = [10.0, 20.0]\n", "mode = \"speed-limit\"\n"),
+            &["sweep.mode", "speed-limit", "has 0"],
+        ),
+        Bad::new(
+            "mode-unknown",
+            with_sweep("mode = \"bisect\""),
+            &["mode", "bisect"],
+        ),
+        Bad::new(
             "samples-1e12",
             FAST_GRID.replace("samples = 2", "samples = 1000000000000"),
             &["sweep.samples", "1000000000000"],

@@ -6,6 +6,7 @@
 #[path = "../support/mod.rs"]
 mod support;
 
+mod adaptive_sampling;
 mod bad_inputs;
 mod cli_errors;
 mod cli_paths;
