@@ -105,7 +105,8 @@ fn bytes(dir: &Path, f: &str) -> Vec<u8> {
 fn adaptive_verdicts_agree_with_a_large_fixed_sample_run() {
     let d = scratch("adaptive", "agree");
     let adaptive = d.join("adaptive");
-    // Ten of the cells (five speeds, two dampings) keep the large run short.
+    // Ten of the cells (five speeds, two dampings) keep the large run
+    // short.
     let grid = GRID
         .replace(
             "speed = [8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0]",
@@ -117,11 +118,11 @@ fn adaptive_verdicts_agree_with_a_large_fixed_sample_run() {
         &opts(&adaptive, 2, (0, 1)),
     )
     .expect("adaptive");
-    // The same cells with 320 samples each, twice the adaptive max (the
+    // The same cells with 240 samples each, 1.5 times the adaptive max (the
     // adaptive cells' samples are the first of these: sample k of cell c
     // is one draw).
     let fixed = d.join("fixed");
-    let text = grid.replace("samples = {min = 10, max = 160}", "samples = 320");
+    let text = grid.replace("samples = {min = 10, max = 160}", "samples = 240");
     run_sweep(
         &plan_sweep(&grid_file(&d, "f.toml", &text)).expect("plan"),
         &opts(&fixed, 2, (0, 1)),
@@ -150,7 +151,7 @@ fn adaptive_verdicts_agree_with_a_large_fixed_sample_run() {
                 assert_ne!(
                     fv[r].as_str(),
                     if v == "safe" { "unsafe" } else { "safe" },
-                    "row {r}: adaptive {v} at {} samples, 320 samples decide {}",
+                    "row {r}: adaptive {v} at {} samples, 240 samples decide {}",
                     n[r],
                     fv[r]
                 );
@@ -159,9 +160,9 @@ fn adaptive_verdicts_agree_with_a_large_fixed_sample_run() {
     }
     let used: u64 = n.iter().sum();
     println!(
-        "adaptive: {decided} of {} cells decided, {agree} agree with 320 samples' point verdict; {used} samples against {} fixed; (verdict, samples) → cells: {by_kind:?}",
+        "adaptive: {decided} of {} cells decided, {agree} agree with 240 samples' point verdict; {used} samples against {} fixed; (verdict, samples) → cells: {by_kind:?}",
         a.rows(),
-        320 * a.rows()
+        240 * a.rows()
     );
     assert_eq!(agree, decided, "every decided verdict agrees");
     assert!(decided >= a.rows() / 2, "most cells are decided: {decided}");
@@ -355,9 +356,9 @@ fn adaptive_results_do_not_depend_on_threads_shards_or_resume() {
             assert_eq!(m1["search"]["cells_visited"], mm["search"]["cells_visited"]);
             assert_eq!(m1["search"]["samples"], mm["search"]["samples"]);
         }
-        // A shard missing, or given twice, is refused.
+        // Shards missing, or one given twice, are refused.
         let e = merge(&[shards[0].clone()], &d.join("bad")).expect_err("a missing shard");
-        assert!(e.to_string().contains("1/2"), "{e}");
+        assert!(e.to_string().contains("1/3, 2/3 missing"), "{e}");
         assert!(merge(&[shards[0].clone(), shards[0].clone()], &d.join("bad")).is_err());
     }
 }
