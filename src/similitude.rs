@@ -61,8 +61,8 @@ use serde_json::{Map, Value};
 use crate::error::{Refusal, Result, VbcvError};
 use crate::excitation::seismic::{G, GroundMotion, read_at2, read_two_column};
 use crate::input::{
-    BridgeSpec, Case, ContactModel, IrregularityKind, MovingForceParams, SeismicOnset,
-    SprungMassParams, VehicleModel,
+    BridgeSpec, Case, ContactModel, IrregularityKind, MovingForceParams, RecordSpec, SYNTHETIC,
+    SeismicOnset, SprungMassParams, VehicleModel,
 };
 use crate::model::act_truss::{ActTrussParams, SectionProps};
 use crate::model::beam::BeamParams;
@@ -584,14 +584,25 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
 
     // Ground motion.
     if let Some(sp) = &case.seismic {
-        if sp.record == "synthetic" {
+        let record = match &sp.record {
+            RecordSpec::One(r) => r.clone(),
+            RecordSpec::List(v) => {
+                return Err(refuse(
+                    "case.seismic.record",
+                    format!("{v:?}"),
+                    "a list of records is not scaled: scale a case with one record per record"
+                        .into(),
+                ));
+            }
+        };
+        if record == SYNTHETIC {
             return Err(refuse(
                 "case.seismic.record",
                 "\"synthetic\"".into(),
                 "a synthetic ground motion is not scaled (scaling its generator's parameters is not verified to reproduce the prototype's sample); give the motion as a record file, whose time axis is scaled by c_t".into(),
             ));
         }
-        let path = Path::new(&sp.record);
+        let path = Path::new(&record);
         let is_at2 = path
             .extension()
             .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));
@@ -600,7 +611,7 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
         } else {
             read_two_column(path)
         }
-        .map_err(|e| refuse("case.seismic.record", sp.record.clone(), e.to_string()))?;
+        .map_err(|e| refuse("case.seismic.record", record.clone(), e.to_string()))?;
         let mut text = format!(
             "# {} scaled by vbcv similitude 1:{scale}: time × c_t = {:?}, acceleration × c_a = 1\ntime_s acceleration_g\n",
             rec.name,
@@ -612,7 +623,7 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
         }
         let name = format!("{aux_stem}.record.txt");
         let mut sp2 = sp.clone();
-        sp2.record = name.clone();
+        sp2.record = RecordSpec::One(name.clone());
         if let SeismicOnset::Time(t) = sp.onset {
             sp2.onset = SeismicOnset::Time(t * s.time());
         }

@@ -836,6 +836,9 @@ fn schema(plan: &SweepPlan) -> Vec<(String, ColumnKind)> {
             }
         }
     }
+    if has_record_column(plan) {
+        s.push(("record".into(), ColumnKind::Str));
+    }
     s.push(("status".into(), ColumnKind::Str));
     s.push(("reason".into(), ColumnKind::Str));
     for i in INDICATORS {
@@ -845,6 +848,20 @@ fn schema(plan: &SweepPlan) -> Vec<(String, ColumnKind)> {
         s.push((i.to_string(), ColumnKind::F64));
     }
     s
+}
+
+/// Whether `samples.parquet` has the `record` column: when some cell draws
+/// its ground motion per sample (a record list or a synthetic motion,
+/// docs/DESIGN.md §10.1). A grid with one record everywhere names it in
+/// its grid file and keeps the earlier schema, so its `results_hash` does
+/// not move.
+fn has_record_column(plan: &SweepPlan) -> bool {
+    plan.cells.iter().any(|c| {
+        c.case
+            .seismic
+            .as_ref()
+            .is_some_and(|s| s.record.varies_per_sample())
+    })
 }
 
 /// Response columns of `samples.parquet` after the indicators, not judged
@@ -869,6 +886,8 @@ fn extra_values(e: &crate::response::Envelope) -> [f64; 3] {
 struct Row {
     cell: u64,
     sample: u64,
+    /// The ground motion's name ([`crate::excitation::sample::record_label`]).
+    record: String,
     status: String,
     reason: String,
     values: [f64; N_INDICATORS],
@@ -901,6 +920,7 @@ fn cell_coord_values(cell: &Cell) -> (f64, f64, f64, String, String, Vec<Coord>)
 
 fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
     let sch = schema(plan);
+    let with_record = has_record_column(plan);
     let mut cols: Vec<ColumnData> = sch
         .iter()
         .map(|(_, k)| match k {
@@ -922,6 +942,9 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
             Coord::Text(running),
         ];
         vals.extend(extra);
+        if with_record {
+            vals.push(Coord::Text(r.record.clone()));
+        }
         vals.push(Coord::Text(r.status.clone()));
         vals.push(Coord::Text(r.reason.clone()));
         vals.extend(r.values.iter().map(|v| Coord::Num(*v)));
@@ -965,6 +988,7 @@ fn run_sample(
     };
     let (bridge, basis, modal) = structure;
     let nan = [f64::NAN; N_INDICATORS];
+    let record = crate::excitation::sample::record_label(&cell.case, &key);
     let result = (|| -> Result<crate::run::RunResult> {
         let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
         let inputs = RunInputs::draw_cached(&cell.case, bridge, &setup, key, wind)?;
@@ -975,6 +999,7 @@ fn run_sample(
             RunStatus::Ok => Row {
                 cell: cell.index,
                 sample,
+                record,
                 status: "ok".into(),
                 reason: String::new(),
                 values: r.envelope.values(),
@@ -983,6 +1008,7 @@ fn run_sample(
             RunStatus::Diverged { t, reason } => Row {
                 cell: cell.index,
                 sample,
+                record,
                 status: "diverged".into(),
                 reason: format!("at t = {t:.4} s: {reason}"),
                 values: nan,
@@ -992,6 +1018,7 @@ fn run_sample(
         Err(e) => Row {
             cell: cell.index,
             sample,
+            record,
             status: "error".into(),
             reason: e.to_string(),
             values: nan,
@@ -1113,6 +1140,37 @@ fn model_error(plan: &SweepPlan, cell: &Cell, e: VbcvError) -> VbcvError {
     }
 }
 
+/// Reads and scales every record a cell's samples may draw (each distinct
+/// (file, PGA) once over the plan), so that an unreadable record in any
+/// cell or list entry is refused before the first sample (docs/DESIGN.md
+/// §4.4); the error names the file, the entry and the cell.
+fn check_records(
+    plan: &SweepPlan,
+    cell: &Cell,
+    s: &crate::input::SeismicSpec,
+    seen: &mut BTreeSet<(String, u64)>,
+) -> Result<()> {
+    let list = matches!(s.record, crate::input::RecordSpec::List(_));
+    for (i, entry) in s.record.entries().iter().enumerate() {
+        if entry == crate::input::SYNTHETIC || !seen.insert((entry.clone(), s.pga_g.to_bits())) {
+            continue;
+        }
+        crate::excitation::sample::read_record(Path::new(entry))
+            .and_then(|m| m.scaled_to_pga(s.pga_g))
+            .map_err(|e| VbcvError::Invalid {
+                file: plan.file.clone(),
+                key: if list {
+                    format!("case.seismic.record[{i}]")
+                } else {
+                    "case.seismic.record".into()
+                },
+                value: entry.clone(),
+                reason: format!("{e} (with pga_g = {}, in {})", s.pga_g, cell.describe()),
+            })?;
+    }
+    Ok(())
+}
+
 /// Set up a plan: every distinct structure's modal reduction, and every
 /// cell's run checked, so that no input is refused after the first sample
 /// (a refusal in any cell is the same as in cell 0). Nothing is written.
@@ -1121,7 +1179,7 @@ pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
     let t0 = std::time::Instant::now();
     let mut structures: BTreeMap<String, Structure> = BTreeMap::new();
     let mut warnings: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-    let mut records: BTreeMap<(String, u64), ()> = BTreeMap::new();
+    let mut records: BTreeSet<(String, u64)> = BTreeSet::new();
     let mut profiles: BTreeSet<PathBuf> = BTreeSet::new();
     let mut cell_steps = Vec::with_capacity(plan.cells.len());
     for cell in &plan.cells {
@@ -1142,28 +1200,8 @@ pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
         cell_steps.push(setup.steps);
         ExcitationGeometry::from_case(case).map_err(|e| model_error(plan, cell, e))?;
         // Files read by every sample: read each once now.
-        if let Some(s) = &case.seismic
-            && s.record != "synthetic"
-            && records
-                .insert((s.record.clone(), s.pga_g.to_bits()), ())
-                .is_none()
-        {
-            let p = Path::new(&s.record);
-            let is_at2 = p
-                .extension()
-                .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));
-            let read = if is_at2 {
-                crate::excitation::seismic::read_at2(p)
-            } else {
-                crate::excitation::seismic::read_two_column(p)
-            };
-            read.and_then(|m| m.scaled_to_pga(s.pga_g))
-                .map_err(|e| VbcvError::Invalid {
-                    file: plan.file.clone(),
-                    key: "case.seismic.record".into(),
-                    value: s.record.clone(),
-                    reason: format!("{e} (with pga_g = {}, in {})", s.pga_g, cell.describe()),
-                })?;
+        if let Some(s) = &case.seismic {
+            check_records(plan, cell, s, &mut records)?;
         }
         if let Some(t) = &case.track
             && let Some(p) = &t.profile_csv

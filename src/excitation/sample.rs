@@ -18,6 +18,7 @@
 //! | wind (both components, all points) | `Wind` |
 //! | synthetic ground motion | `SyntheticGroundMotion` |
 //! | random seismic onset | `SeismicOnset` |
+//! | the entry of a ground-motion list (`record = [..]`) | `GroundMotionRecord` |
 //!
 //! Each purpose owns its stream, so changing one excitation's parameters (and
 //! with them the number of draws it makes) never changes another's draws: a
@@ -55,7 +56,7 @@ use crate::excitation::track::{
 };
 use crate::excitation::wind::{WindError, WindField, WindPoint, WindSpectrumCache};
 use crate::input::{
-    BridgeSpec, Case, IrregularityKind, OnsetRule, RunningDirection, SeismicDirection,
+    BridgeSpec, Case, IrregularityKind, OnsetRule, RunningDirection, SYNTHETIC, SeismicDirection,
     SeismicOnset, VehicleModel,
 };
 use crate::model::vehicle::ContainerVehicleParams;
@@ -396,14 +397,21 @@ pub fn draw_excitations_cached(
 
     let ground = match &case.seismic {
         Some(spec) => {
-            let motion = if spec.record == "synthetic" {
+            let entry = spec.record.entry_for(&key).ok_or_else(|| {
+                invalid(
+                    "case.seismic.record",
+                    "[]".into(),
+                    "an empty list: give at least one record".into(),
+                )
+            })?;
+            let motion = if entry == SYNTHETIC {
                 synthetic_ground_motion(&spec.synthetic, spec.pga_g, &key)
-                    .map_err(|e| seismic_error(case, &spec.record, e))?
+                    .map_err(|e| seismic_error(case, entry, e))?
             } else {
-                let path = PathBuf::from(&spec.record);
+                let path = PathBuf::from(entry);
                 read_record(&path)
                     .and_then(|m| m.scaled_to_pga(spec.pga_g))
-                    .map_err(|e| seismic_error(case, &spec.record, e))?
+                    .map_err(|e| seismic_error(case, entry, e))?
             };
             let (lo, hi) = geometry.on_span_window;
             let needs_window = !matches!(spec.onset, SeismicOnset::Time(_));
@@ -443,8 +451,24 @@ pub fn draw_excitations_cached(
     })
 }
 
+/// The ground motion of sample `key` as `samples.parquet` names it
+/// (docs/DESIGN.md §10.1): the drawn record's file name, `"synthetic"`, or
+/// an empty string without `[case.seismic]` (no earthquake). The same
+/// choice as [`draw_excitations`] makes, without reading the record.
+pub fn record_label(case: &Case, key: &SampleKey) -> String {
+    let Some(entry) = case.seismic.as_ref().and_then(|s| s.record.entry_for(key)) else {
+        return String::new();
+    };
+    if entry == SYNTHETIC {
+        return SYNTHETIC.to_string();
+    }
+    Path::new(entry)
+        .file_name()
+        .map_or_else(|| entry.to_string(), |f| f.to_string_lossy().into_owned())
+}
+
 /// Reads a record: PEER `.AT2` by extension (any case), else two columns.
-fn read_record(path: &Path) -> Result<GroundMotion, SeismicError> {
+pub fn read_record(path: &Path) -> Result<GroundMotion, SeismicError> {
     let is_at2 = path
         .extension()
         .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));

@@ -27,6 +27,9 @@ pub enum Purpose {
     SyntheticGroundMotion,
     /// Random seismic onset time.
     SeismicOnset,
+    /// The entry of a ground-motion list drawn for a sample
+    /// (`case.seismic.record = [..]`, docs/DESIGN.md §4.4).
+    GroundMotionRecord,
 }
 
 impl Purpose {
@@ -39,6 +42,7 @@ impl Purpose {
             Purpose::Wind => 0x0300_0000_0000,
             Purpose::SyntheticGroundMotion => 0x0400_0000_0000,
             Purpose::SeismicOnset => 0x0500_0000_0000,
+            Purpose::GroundMotionRecord => 0x0600_0000_0000,
         }
     }
 }

@@ -272,13 +272,103 @@ impl Default for SeismicOnset {
     }
 }
 
+/// `case.seismic.record`: the ground motion of every sample, or the list
+/// one is drawn from per Monte Carlo sample (docs/DESIGN.md §4.4).
+///
+/// Each entry is a record path relative to the input file (PEER `.AT2`, or
+/// two columns time/acceleration in g) or `"synthetic"` (a fresh
+/// Clough–Penzien motion per sample). A single string keeps one motion for
+/// every sample; a list (at least one entry; repeats weight an entry) gets
+/// one entry per sample, drawn uniformly from the sample's own stream
+/// `Purpose::GroundMotionRecord` ([`RecordSpec::entry_for`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum RecordSpec {
+    /// `record = "a.AT2"` or `record = "synthetic"`.
+    One(String),
+    /// `record = ["a.AT2", "b.AT2", …]`.
+    List(Vec<String>),
+}
+
+/// The name of a synthetic entry of [`RecordSpec`].
+pub const SYNTHETIC: &str = "synthetic";
+
+impl RecordSpec {
+    /// The entries: one for [`RecordSpec::One`], the list otherwise.
+    pub fn entries(&self) -> &[String] {
+        match self {
+            RecordSpec::One(s) => std::slice::from_ref(s),
+            RecordSpec::List(v) => v,
+        }
+    }
+
+    /// Mutable entries (path resolution).
+    fn entries_mut(&mut self) -> &mut [String] {
+        match self {
+            RecordSpec::One(s) => std::slice::from_mut(s),
+            RecordSpec::List(v) => v,
+        }
+    }
+
+    /// Whether the motion differs from sample to sample: a list, or a
+    /// synthetic entry (a fresh motion per sample).
+    pub fn varies_per_sample(&self) -> bool {
+        matches!(self, RecordSpec::List(_)) || self.entries().iter().any(|e| e == SYNTHETIC)
+    }
+
+    /// The entry of sample `key`: the single entry of [`RecordSpec::One`]
+    /// (no draw); for a list, entry `⌊u · n⌋` with `u` the first 64-bit word
+    /// of the stream `Purpose::GroundMotionRecord` read as a fraction of
+    /// 2⁶⁴ (multiply-shift; bias at most n/2⁶⁴). `None` for an empty list
+    /// (refused by validation).
+    pub fn entry_for(&self, key: &crate::excitation::seeding::SampleKey) -> Option<&str> {
+        use crate::excitation::seeding::Purpose;
+        use rand::Rng;
+        match self {
+            RecordSpec::One(s) => Some(s),
+            RecordSpec::List(v) if v.is_empty() => None,
+            RecordSpec::List(v) => {
+                let u = key.stream(Purpose::GroundMotionRecord).next_u64();
+                let i = ((u128::from(u) * v.len() as u128) >> 64) as usize;
+                Some(&v[i])
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for RecordSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RecordSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a record file, \"synthetic\", or a list of them")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> std::result::Result<RecordSpec, E> {
+                Ok(RecordSpec::One(s.to_string()))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RecordSpec, A::Error> {
+                let mut v = Vec::new();
+                while let Some(s) = seq.next_element::<String>()? {
+                    v.push(s);
+                }
+                Ok(RecordSpec::List(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// `[case.seismic]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeismicSpec {
-    /// A record path relative to the input file (PEER `.AT2`, or two columns
-    /// time/acceleration in g), or `"synthetic"`.
-    pub record: String,
+    /// The ground motion ([`RecordSpec`]): a record path relative to the
+    /// input file, `"synthetic"`, or a list of them drawn from per sample.
+    pub record: RecordSpec,
     /// Target peak ground acceleration (g), ≥ 0.
     pub pga_g: f64,
     /// `"lateral"` [default] or `"vertical"`.
@@ -930,21 +1020,38 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             )
             .in_file(file));
         }
-        if s.record != "synthetic" {
-            let resolved = base.join(&s.record);
+        if s.record.entries().is_empty() {
+            return Err(Refusal::new(
+                "case.seismic.record",
+                "[]",
+                "an empty list: give at least one record file (or \"synthetic\")",
+            )
+            .in_file(file));
+        }
+        let list = matches!(s.record, RecordSpec::List(_));
+        for (i, entry) in s.record.entries_mut().iter_mut().enumerate() {
+            let key = if list {
+                format!("case.seismic.record[{i}]")
+            } else {
+                "case.seismic.record".to_string()
+            };
+            if entry == SYNTHETIC {
+                s.synthetic.validate().map_err(|e| {
+                    Refusal::new("case.seismic.synthetic", "(see reason)", e.to_string())
+                        .in_file(file)
+                })?;
+                continue;
+            }
+            let resolved = base.join(&*entry);
             if !resolved.is_file() {
                 return Err(Refusal::new(
-                    "case.seismic.record",
-                    &s.record,
+                    key,
+                    &*entry,
                     format!("no such file: {}", resolved.display()),
                 )
                 .in_file(file));
             }
-            s.record = resolved.to_string_lossy().into_owned();
-        } else {
-            s.synthetic.validate().map_err(|e| {
-                Refusal::new("case.seismic.synthetic", "(see reason)", e.to_string()).in_file(file)
-            })?;
+            *entry = resolved.to_string_lossy().into_owned();
         }
         if let SeismicOnset::Time(t) = s.onset
             && !t.is_finite()

@@ -163,7 +163,13 @@ pub fn write_excitation_report(
                     "t_run_s, t_record_s: s; acceleration_m_s2: m/s²; acceleration_g: g (9.80665 m/s²)"
                         .into(),
                 ));
-                m.push(("record".into(), spec.record.clone()));
+                m.push((
+                    "record".into(),
+                    spec.record
+                        .entry_for(&sample.key)
+                        .unwrap_or_default()
+                        .to_string(),
+                ));
                 m.push(("pga_g".into(), spec.pga_g.to_string()));
                 m.push(("direction".into(), direction_name(g.direction).into()));
                 m.push(("onset_s".into(), g.onset.to_string()));
