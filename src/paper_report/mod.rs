@@ -23,6 +23,7 @@
 //! statistic the safety verdicts use.
 
 mod bilinear;
+mod ground_motion;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -671,7 +672,7 @@ pub struct PaperReport {
 }
 
 /// Section headings of `REPORT.md`, in order.
-pub const SECTIONS: [&str; 11] = [
+pub const SECTIONS: [&str; 12] = [
     "## Sources",
     "## Table 3 — self-excitation, model test and simulation",
     "## Table 4 — static deflection and wheel–rail displacement under mean wind",
@@ -682,6 +683,7 @@ pub const SECTIONS: [&str; 11] = [
     "## Table 2 — the 1:30 scale model",
     "## Why the magnitudes differ",
     "## Bilinear against equivalent-linear bearings",
+    "## Ground-motion variability — El Centro alone against synthetic motions",
     "## Unfinished or not compared",
 ];
 
@@ -1456,8 +1458,12 @@ pub fn write_paper_report(opts: &PaperReportOptions) -> Result<PaperReport> {
     let _ = writeln!(w, "{}\n", SECTIONS[9]);
     bilinear::bilinear_section(w, &opts.root)?;
 
-    // ---------------- Unfinished
+    // ---------------- One record against many motions
     let _ = writeln!(w, "{}\n", SECTIONS[10]);
+    ground_motion::ground_motion_section(w, &opts.root)?;
+
+    // ---------------- Unfinished
+    let _ = writeln!(w, "{}\n", SECTIONS[11]);
     let _ = writeln!(
         w,
         "- Single against double running (§4.2: double running gives a clearly larger lateral \
