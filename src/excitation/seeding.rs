@@ -128,6 +128,9 @@ mod tests {
             draw(SampleKey { base_seed: 43, ..k }, Purpose::Wind),
             draw(k, Purpose::TrackIrregularity(0)),
             draw(k, Purpose::TrackIrregularity(1)),
+            draw(k, Purpose::GroundMotionRecord),
+            draw(k, Purpose::SyntheticGroundMotion),
+            draw(k, Purpose::SeismicOnset),
             draw(
                 SampleKey {
                     cell: 7,
@@ -158,6 +161,24 @@ mod tests {
         let syy: f64 = ys.iter().map(|y| y * y).sum();
         let r = sxy / (sxx * syy).sqrt();
         assert!(r.abs() < 0.028, "correlation {r}");
+    }
+
+    #[test]
+    fn purpose_codes_are_distinct() {
+        // A new purpose must never reuse a code (its draws would be another
+        // purpose's, docs/DESIGN.md §4.5).
+        let codes = [
+            Purpose::TrackIrregularity(0),
+            Purpose::Hunting(0),
+            Purpose::Wind,
+            Purpose::SyntheticGroundMotion,
+            Purpose::SeismicOnset,
+            Purpose::GroundMotionRecord,
+        ]
+        .map(Purpose::code);
+        let set: std::collections::BTreeSet<u64> = codes.iter().copied().collect();
+        assert_eq!(set.len(), codes.len(), "{codes:x?}");
+        assert_eq!(Purpose::GroundMotionRecord.code(), 0x0600_0000_0000);
     }
 
     #[test]

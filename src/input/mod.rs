@@ -352,10 +352,32 @@ impl<'de> Deserialize<'de> for RecordSpec {
                 mut seq: A,
             ) -> std::result::Result<RecordSpec, A::Error> {
                 let mut v = Vec::new();
-                while let Some(s) = seq.next_element::<String>()? {
+                while let Some(Entry(s)) = seq.next_element::<Entry>()? {
                     v.push(s);
                 }
                 Ok(RecordSpec::List(v))
+            }
+        }
+        /// One list entry, with its own expectation in messages.
+        struct Entry(String);
+        impl<'de> Deserialize<'de> for Entry {
+            fn deserialize<D: serde::Deserializer<'de>>(
+                d: D,
+            ) -> std::result::Result<Self, D::Error> {
+                struct E;
+                impl serde::de::Visitor<'_> for E {
+                    type Value = Entry;
+                    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                        f.write_str("a record file or \"synthetic\" (a string) in the list")
+                    }
+                    fn visit_str<X: serde::de::Error>(
+                        self,
+                        s: &str,
+                    ) -> std::result::Result<Entry, X> {
+                        Ok(Entry(s.to_string()))
+                    }
+                }
+                d.deserialize_str(E)
             }
         }
         d.deserialize_any(V)
@@ -1096,4 +1118,46 @@ pub fn case_from_str(text: &str, name: &str) -> Result<Case> {
     crate::safety::Limits::resolve(1.0, &raw.limits).map_err(|r| r.in_file(&p))?;
     case.limits = raw.limits;
     Ok(case)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn record_takes_a_string_or_a_list_and_serializes_back_the_same() {
+        #[derive(Deserialize)]
+        struct T {
+            record: RecordSpec,
+        }
+        let one: T = toml::from_str("record = \"a.AT2\"").unwrap();
+        assert_eq!(one.record, RecordSpec::One("a.AT2".into()));
+        assert!(!one.record.varies_per_sample());
+        let list: T = toml::from_str("record = [\"a.AT2\", \"synthetic\"]").unwrap();
+        assert_eq!(list.record.entries(), ["a.AT2", "synthetic"]);
+        assert!(list.record.varies_per_sample());
+        let synth: T = toml::from_str("record = \"synthetic\"").unwrap();
+        assert!(synth.record.varies_per_sample());
+        // A single record serializes as the string it was (so the case's
+        // JSON, e.g. in `vbcv similitude`, is unchanged).
+        assert_eq!(serde_json::to_string(&one.record).unwrap(), "\"a.AT2\"");
+        assert_eq!(
+            serde_json::to_string(&list.record).unwrap(),
+            "[\"a.AT2\",\"synthetic\"]"
+        );
+        let e = toml::from_str::<T>("record = 3").err().unwrap().to_string();
+        assert!(e.contains("a record file"), "{e}");
+        let e = toml::from_str::<T>("record = [\"a\", 3]")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("a record file") && e.contains("in the list"),
+            "{e}"
+        );
+        // The single string draws nothing; the empty list has no entry.
+        let key = crate::excitation::seeding::SampleKey::single(1, 0);
+        assert_eq!(one.record.entry_for(&key), Some("a.AT2"));
+        assert_eq!(RecordSpec::List(vec![]).entry_for(&key), None);
+    }
 }

@@ -556,10 +556,44 @@ fn cases_refused_in_any_cell_are_refused_before_the_first_sample() {
             ],
         ),
     ];
-    cases[1].files = vec![
+    // Record lists (docs/DESIGN.md §4.4): an empty list; a list whose
+    // second entry is unreadable or missing, in the PGA 0.1 cells only (the
+    // PGA 0 cells have no earthquake), each refused before any sample.
+    let listed = |entries: &str| {
+        seismic("good.AT2")
+            .replace("record = \"good.AT2\"", &format!("record = {entries}"))
+            .replace("batch = 1\n", "batch = 1\npga = [0.0, 0.1]\n")
+    };
+    cases.extend([
+        Bad::new(
+            "empty-record-list",
+            listed("[]"),
+            &["case.seismic.record", "[]", "empty list"],
+        ),
+        Bad::new(
+            "unreadable-record-in-a-list",
+            listed("[\"good.AT2\", \"bad.AT2\"]"),
+            &["case.seismic.record[1]", "bad.AT2", "cell 1"],
+        ),
+        Bad::new(
+            "missing-record-in-a-list",
+            listed("[\"good.AT2\", \"nope.AT2\"]"),
+            &["case.seismic.record[1]", "nope.AT2", "no such file"],
+        ),
+        Bad::new(
+            "record-list-of-numbers",
+            listed("[1, 2]"),
+            &["case.seismic.record", "a record file"],
+        ),
+    ]);
+    let files = vec![
         ("good.AT2", record.clone()),
         ("bad.AT2", b"garbage\n1 2 3\n".to_vec()),
     ];
+    for c in cases.iter_mut().skip(6) {
+        c.files = files.clone();
+    }
+    cases[1].files = files;
     cases[3].files = vec![(
         "p.csv",
         b"x_m,left_vertical_mm,right_vertical_mm,left_lateral_mm,right_lateral_mm\n0,0,0,0,0\n1,oops,0,0,0\n"
