@@ -342,7 +342,7 @@ impl<'de> Deserialize<'de> for RecordSpec {
         impl<'de> serde::de::Visitor<'de> for V {
             type Value = RecordSpec;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a record file, \"synthetic\", or a list of them")
+                f.write_str("a record file, \"synthetic\", or a list of them (case.seismic.record)")
             }
             fn visit_str<E: serde::de::Error>(self, s: &str) -> std::result::Result<RecordSpec, E> {
                 Ok(RecordSpec::One(s.to_string()))
@@ -368,7 +368,9 @@ impl<'de> Deserialize<'de> for RecordSpec {
                 impl serde::de::Visitor<'_> for E {
                     type Value = Entry;
                     fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                        f.write_str("a record file or \"synthetic\" (a string) in the list")
+                        f.write_str(
+                            "a record file or \"synthetic\" (a string) in the list case.seismic.record",
+                        )
                     }
                     fn visit_str<X: serde::de::Error>(
                         self,

@@ -158,7 +158,14 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
          synthetic | limit acc. El Centro | synthetic |\n|---|---|---|---|---|---|---|---|"
     );
     let mut moved = [0usize; 3]; // lower, equal, higher (acc. limits)
-    for a in elc.axis("pga_g")? {
+    let mut lrb_ratio = [0.0f64; 2]; // Σ LRB/rigid bridge lat. acc. p95, per motion
+    let pgas = elc.axis("pga_g")?;
+    for &a in &pgas {
+        for (k, r) in [&elc, &syn].into_iter().enumerate() {
+            lrb_ratio[k] += peak_p95(r, "lrb", a, ZONE_INDICATORS[0])?
+                / peak_p95(r, "rigid", a, ZONE_INDICATORS[0])?
+                / pgas.len() as f64;
+        }
         for sup in ["rigid", "lrb"] {
             let (le, ae) = limits(&elc, sup, a)?;
             let (ls, as_) = limits(&syn, sup, a)?;
@@ -185,11 +192,14 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
     let _ = writeln!(
         w,
         "\nWith synthetic motions the acceleration speed limit is lower at {} of {} (PGA, support) \
-         rows, equal at {} and higher at {}.\n",
+         rows, equal at {} and higher at {}. LRB/rigid of the largest bridge lateral \
+         acceleration p95, averaged over the PGAs: El Centro {}, synthetic {}.\n",
         moved[0],
         moved.iter().sum::<usize>(),
         moved[1],
-        moved[2]
+        moved[2],
+        s3(lrb_ratio[0]),
+        s3(lrb_ratio[1]),
     );
     Ok(())
 }
