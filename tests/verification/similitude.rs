@@ -265,6 +265,10 @@ fn unscalable_excitations_are_refused_by_key() {
             "case.seismic.record",
         ),
         (
+            "[case.seismic]\nrecord = [\"synthetic\", \"synthetic\"]\npga_g = 0.1\n",
+            "case.seismic.record",
+        ),
+        (
             "[case.track]\nirregularity = \"none\"\nprofile_csv = \"Cargo.toml\"\n",
             "case.track.profile_csv",
         ),
