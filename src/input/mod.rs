@@ -272,13 +272,127 @@ impl Default for SeismicOnset {
     }
 }
 
+/// `case.seismic.record`: the ground motion of every sample, or the list
+/// one is drawn from per Monte Carlo sample (docs/DESIGN.md §4.4).
+///
+/// Each entry is a record path relative to the input file (PEER `.AT2`, or
+/// two columns time/acceleration in g) or `"synthetic"` (a fresh
+/// Clough–Penzien motion per sample). A single string keeps one motion for
+/// every sample; a list (at least one entry; repeats weight an entry) gets
+/// one entry per sample, drawn uniformly from the sample's own stream
+/// `Purpose::GroundMotionRecord` ([`RecordSpec::entry_for`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum RecordSpec {
+    /// `record = "a.AT2"` or `record = "synthetic"`.
+    One(String),
+    /// `record = ["a.AT2", "b.AT2", …]`.
+    List(Vec<String>),
+}
+
+/// The name of a synthetic entry of [`RecordSpec`].
+pub const SYNTHETIC: &str = "synthetic";
+
+impl RecordSpec {
+    /// The entries: one for [`RecordSpec::One`], the list otherwise.
+    pub fn entries(&self) -> &[String] {
+        match self {
+            RecordSpec::One(s) => std::slice::from_ref(s),
+            RecordSpec::List(v) => v,
+        }
+    }
+
+    /// Mutable entries (path resolution).
+    fn entries_mut(&mut self) -> &mut [String] {
+        match self {
+            RecordSpec::One(s) => std::slice::from_mut(s),
+            RecordSpec::List(v) => v,
+        }
+    }
+
+    /// Whether the motion differs from sample to sample: a list, or a
+    /// synthetic entry (a fresh motion per sample).
+    pub fn varies_per_sample(&self) -> bool {
+        matches!(self, RecordSpec::List(_)) || self.entries().iter().any(|e| e == SYNTHETIC)
+    }
+
+    /// The entry of sample `key`: the single entry of [`RecordSpec::One`]
+    /// (no draw); for a list, entry `⌊u · n⌋` with `u` the first 64-bit word
+    /// of the stream `Purpose::GroundMotionRecord` read as a fraction of
+    /// 2⁶⁴ (multiply-shift; bias at most n/2⁶⁴). `None` for an empty list
+    /// (refused by validation).
+    pub fn entry_for(&self, key: &crate::excitation::seeding::SampleKey) -> Option<&str> {
+        use crate::excitation::seeding::Purpose;
+        use rand::Rng;
+        match self {
+            RecordSpec::One(s) => Some(s),
+            RecordSpec::List(v) if v.is_empty() => None,
+            RecordSpec::List(v) => {
+                let u = key.stream(Purpose::GroundMotionRecord).next_u64();
+                let i = ((u128::from(u) * v.len() as u128) >> 64) as usize;
+                Some(&v[i])
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for RecordSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RecordSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a record file, \"synthetic\", or a list of them (case.seismic.record)")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> std::result::Result<RecordSpec, E> {
+                Ok(RecordSpec::One(s.to_string()))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RecordSpec, A::Error> {
+                let mut v = Vec::new();
+                while let Some(Entry(s)) = seq.next_element::<Entry>()? {
+                    v.push(s);
+                }
+                Ok(RecordSpec::List(v))
+            }
+        }
+        /// One list entry, with its own expectation in messages.
+        struct Entry(String);
+        impl<'de> Deserialize<'de> for Entry {
+            fn deserialize<D: serde::Deserializer<'de>>(
+                d: D,
+            ) -> std::result::Result<Self, D::Error> {
+                struct E;
+                impl serde::de::Visitor<'_> for E {
+                    type Value = Entry;
+                    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                        f.write_str(
+                            "a record file or \"synthetic\" (a string) in the list case.seismic.record",
+                        )
+                    }
+                    fn visit_str<X: serde::de::Error>(
+                        self,
+                        s: &str,
+                    ) -> std::result::Result<Entry, X> {
+                        Ok(Entry(s.to_string()))
+                    }
+                }
+                d.deserialize_str(E)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// `[case.seismic]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeismicSpec {
-    /// A record path relative to the input file (PEER `.AT2`, or two columns
-    /// time/acceleration in g), or `"synthetic"`.
-    pub record: String,
+    /// The ground motion ([`RecordSpec`]): a record path relative to the
+    /// input file, `"synthetic"`, or a list of them drawn from per sample.
+    pub record: RecordSpec,
     /// Target peak ground acceleration (g), ≥ 0.
     pub pga_g: f64,
     /// `"lateral"` [default] or `"vertical"`.
@@ -940,21 +1054,38 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             )
             .in_file(file));
         }
-        if s.record != "synthetic" {
-            let resolved = base.join(&s.record);
+        if s.record.entries().is_empty() {
+            return Err(Refusal::new(
+                "case.seismic.record",
+                "[]",
+                "an empty list: give at least one record file (or \"synthetic\")",
+            )
+            .in_file(file));
+        }
+        let list = matches!(s.record, RecordSpec::List(_));
+        for (i, entry) in s.record.entries_mut().iter_mut().enumerate() {
+            let key = if list {
+                format!("case.seismic.record[{i}]")
+            } else {
+                "case.seismic.record".to_string()
+            };
+            if entry == SYNTHETIC {
+                s.synthetic.validate().map_err(|e| {
+                    Refusal::new("case.seismic.synthetic", "(see reason)", e.to_string())
+                        .in_file(file)
+                })?;
+                continue;
+            }
+            let resolved = base.join(&*entry);
             if !resolved.is_file() {
                 return Err(Refusal::new(
-                    "case.seismic.record",
-                    &s.record,
+                    key,
+                    &*entry,
                     format!("no such file: {}", resolved.display()),
                 )
                 .in_file(file));
             }
-            s.record = resolved.to_string_lossy().into_owned();
-        } else {
-            s.synthetic.validate().map_err(|e| {
-                Refusal::new("case.seismic.synthetic", "(see reason)", e.to_string()).in_file(file)
-            })?;
+            *entry = resolved.to_string_lossy().into_owned();
         }
         if let SeismicOnset::Time(t) = s.onset
             && !t.is_finite()
@@ -999,4 +1130,46 @@ pub fn case_from_str(text: &str, name: &str) -> Result<Case> {
     crate::safety::Limits::resolve(1.0, &raw.limits).map_err(|r| r.in_file(&p))?;
     case.limits = raw.limits;
     Ok(case)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn record_takes_a_string_or_a_list_and_serializes_back_the_same() {
+        #[derive(Deserialize)]
+        struct T {
+            record: RecordSpec,
+        }
+        let one: T = toml::from_str("record = \"a.AT2\"").unwrap();
+        assert_eq!(one.record, RecordSpec::One("a.AT2".into()));
+        assert!(!one.record.varies_per_sample());
+        let list: T = toml::from_str("record = [\"a.AT2\", \"synthetic\"]").unwrap();
+        assert_eq!(list.record.entries(), ["a.AT2", "synthetic"]);
+        assert!(list.record.varies_per_sample());
+        let synth: T = toml::from_str("record = \"synthetic\"").unwrap();
+        assert!(synth.record.varies_per_sample());
+        // A single record serializes as the string it was (so the case's
+        // JSON, e.g. in `vbcv similitude`, is unchanged).
+        assert_eq!(serde_json::to_string(&one.record).unwrap(), "\"a.AT2\"");
+        assert_eq!(
+            serde_json::to_string(&list.record).unwrap(),
+            "[\"a.AT2\",\"synthetic\"]"
+        );
+        let e = toml::from_str::<T>("record = 3").err().unwrap().to_string();
+        assert!(e.contains("a record file"), "{e}");
+        let e = toml::from_str::<T>("record = [\"a\", 3]")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("a record file") && e.contains("in the list"),
+            "{e}"
+        );
+        // The single string draws nothing; the empty list has no entry.
+        let key = crate::excitation::seeding::SampleKey::single(1, 0);
+        assert_eq!(one.record.entry_for(&key), Some("a.AT2"));
+        assert_eq!(RecordSpec::List(vec![]).entry_for(&key), None);
+    }
 }
