@@ -1136,6 +1136,17 @@ struct CompliancePattern {
     inv: Option<DMatrix<f64>>,
 }
 
+/// The factor of the contact system a step keeps for its solves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ContactFactor {
+    /// Cholesky of Z_OO⁻¹ + G_OO (in `chol`).
+    Symmetric,
+    /// LU of I + G Z (in `lhs`, with `lu_pivots`).
+    General,
+    /// Neither factors: the step's solution is NaN (a divergence).
+    Singular,
+}
+
 /// Per-vehicle scratch vectors.
 struct VehicleScratch {
     /// x = [h_mv; h_cv; h_cw; r; h_mw] (see [`VehicleStep::e`]).
@@ -1255,11 +1266,13 @@ fn bilinear(ri: &[(usize, f64)], rj: &[(usize, f64)], h: &[f64], n: usize) -> f6
     }
 }
 
-/// Solve A x = b in place by Gaussian elimination with partial pivoting
-/// (A row-major of order n, overwritten; b becomes x). False when A is
-#[inline(always)]
+/// Factorise A = P L U in place by Gaussian elimination with partial
+/// pivoting (A row-major of order n): U on and above the diagonal, L's
+/// multipliers below it, rows swapped whole as LAPACK's getrf does, and
+/// `piv[c]` the row swapped with row c at column c. False when A is
 /// singular or not finite.
-fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+#[inline(always)]
+fn lu_factor_in_place(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     for c in 0..n {
         let mut p = c;
         let mut best = a[c * n + c].abs();
@@ -1273,24 +1286,48 @@ fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
         if !(best > 0.0 && best.is_finite()) {
             return false;
         }
+        piv[c] = p;
         if p != c {
             for j in 0..n {
                 a.swap(c * n + j, p * n + j);
             }
-            b.swap(c, p);
         }
         let (top, bottom) = a.split_at_mut((c + 1) * n);
         let pivot_row = &top[c * n..(c + 1) * n];
-        let piv = pivot_row[c];
-        for (ri, row) in bottom.chunks_exact_mut(n).enumerate() {
-            let f = row[c] / piv;
+        let pv = pivot_row[c];
+        for row in bottom.chunks_exact_mut(n) {
+            let f = row[c] / pv;
+            row[c] = f;
             if f != 0.0 {
                 for j in c + 1..n {
                     row[j] -= f * pivot_row[j];
                 }
-                b[c + 1 + ri] -= f * b[c];
             }
         }
+    }
+    true
+}
+
+/// Solve A x = b with the factors of [`lu_factor_in_place`] (b becomes
+/// x): the swaps, L y = P b, then U x = y. Each entry of b sees the same
+/// operations in the same order as when it is eliminated alongside A (the
+/// multipliers travel with their rows), so the result is bit-identical to
+/// a one-pass elimination of [A | b] — and the factor can be kept for
+/// further right-hand sides.
+#[inline(always)]
+fn lu_solve_factored(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+    for c in 0..n {
+        b.swap(c, piv[c]);
+    }
+    for i in 1..n {
+        let row = &a[i * n..i * n + i];
+        let mut s = b[i];
+        for (c, &f) in row.iter().enumerate() {
+            if f != 0.0 {
+                s -= f * b[c];
+            }
+        }
+        b[i] = s;
     }
     for c in (0..n).rev() {
         let row = &a[c * n..(c + 1) * n];
@@ -1300,21 +1337,20 @@ fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
         }
         b[c] = s / row[c];
     }
-    true
 }
 
-/// Solve A x = b in place by Cholesky (A symmetric positive definite of
-/// order n, row-major with row stride `ld` ≥ n; only its lower triangle
+/// Factorise A = L Lᵀ in place by Cholesky (A symmetric positive definite
+/// of order n, row-major with row stride `ld` ≥ n; only its lower triangle
 /// is read, and it is overwritten by the factor L with 1/L_jj on the
-/// diagonal; b becomes x). False when a pivot is not positive and finite.
+/// diagonal). False when a pivot is not positive and finite.
 ///
 /// Left-looking by rows: L_ij = (a_ij − L_i,<j · L_j,<j) / L_jj, two rows
 /// i at a time so that they share the loads of row j (the contact systems
 /// are small, n ≈ 24, where loop overhead, not arithmetic, sets the
 /// cost).
 #[inline(always)]
-fn cholesky_solve_in_place(a: &mut [f64], n: usize, ld: usize, b: &mut [f64]) -> bool {
-    debug_assert!(ld >= n && a.len() >= n * ld && b.len() >= n);
+fn cholesky_factor_in_place(a: &mut [f64], n: usize, ld: usize) -> bool {
+    debug_assert!(ld >= n && a.len() >= n * ld);
     for j in 0..n {
         let (top, rest) = a.split_at_mut((j + 1) * ld);
         let rj = &mut top[j * ld..];
@@ -1343,7 +1379,15 @@ fn cholesky_solve_in_place(a: &mut [f64], n: usize, ld: usize, b: &mut [f64]) ->
             }
         }
     }
-    // L y = b by rows of L, then Lᵀ x = y by columns of Lᵀ (rows of L).
+    true
+}
+
+/// Solve A x = b with the factor of [`cholesky_factor_in_place`] (b
+/// becomes x): L y = b by rows of L, then Lᵀ x = y by columns of Lᵀ (rows
+/// of L).
+#[inline(always)]
+fn cholesky_solve_factored(a: &[f64], n: usize, ld: usize, b: &mut [f64]) {
+    debug_assert!(ld >= n && a.len() >= n * ld && b.len() >= n);
     for i in 0..n {
         b[i] = (b[i] - dot(&a[i * ld..i * ld + i], &b[..i])) * a[i * ld + i];
     }
@@ -1352,7 +1396,6 @@ fn cholesky_solve_in_place(a: &mut [f64], n: usize, ld: usize, b: &mut [f64]) ->
         b[i] = xi;
         axpy(&mut b[..i], -xi, &a[i * ld..i * ld + i]);
     }
-    true
 }
 
 /// (x₀·y, x₁·y) in one pass over y, four partial sums each.
@@ -1459,6 +1502,10 @@ pub struct CoupledStepper {
     /// Rail interpolation scratch (left, right, end of deck).
     interp: [RailInterpolation; 3],
     a: Vec<f64>,
+    /// The bridge's modal right-hand side without the bearing
+    /// pseudo-forces, wind and dashpot coupling (stage (a) of a step), and
+    /// with them.
+    b0: Vec<f64>,
     b: Vec<f64>,
     bd: Vec<f64>,
     fa: Vec<f64>,
@@ -1471,8 +1518,14 @@ pub struct CoupledStepper {
     rp: Vec<f64>,
     g: Vec<f64>,
     lhs: Vec<f64>,
+    /// Row swaps of the general form's LU factor (in `lhs`).
+    lu_pivots: Vec<usize>,
+    /// Which factor of the contact system this step keeps.
+    factor: ContactFactor,
     eta: Vec<f64>,
     f1: Vec<f64>,
+    /// G f₁ over the contact coordinates (stage (a)).
+    gf1: Vec<f64>,
     f: Vec<f64>,
     on: Vec<bool>,
     veh_x: Vec<(f64, f64)>,
@@ -1706,6 +1759,7 @@ impl CoupledStepper {
             eta_o: vec![0.0; m],
             interp: Default::default(),
             a: vec![0.0; m * k],
+            b0: vec![0.0; k],
             b: vec![0.0; k],
             bd: vec![0.0; k],
             fa: vec![0.0; k],
@@ -1718,8 +1772,11 @@ impl CoupledStepper {
             rp: vec![0.0; m],
             g: vec![0.0; m * m],
             lhs: vec![0.0; m * m],
+            lu_pivots: vec![0; m],
+            factor: ContactFactor::Singular,
             eta: vec![0.0; m],
             f1: vec![0.0; m],
+            gf1: vec![0.0; m],
             f: vec![0.0; m],
             on: Vec::with_capacity(m),
             veh_x: Vec::with_capacity(p.vehicles.len()),
@@ -1812,9 +1869,15 @@ impl CoupledStepper {
         })
     }
 
-    /// Advance to time t (or, with `stat`, solve the static state at t),
-    /// iterating the coupled step on the bilinear bearings' pseudo-forces
-    /// until they converge (docs/DESIGN.md §5; `super::bearings`).
+    /// Advance to time t (or, with `stat`, solve the static state at t).
+    ///
+    /// A step is linear in the loads on its right-hand side, so it is done
+    /// in two stages (docs/DESIGN.md §5): [`Self::assemble`] forms and
+    /// factorises what depends only on the positions and the step's start
+    /// (contact rows, compliance, the vehicles' known forces, the contact
+    /// system's factor), and [`Self::solve_step`] forms the right-hand
+    /// side, solves with the kept factor and updates the state. The
+    /// bilinear bearings' iteration repeats only the second stage.
     fn step(
         &mut self,
         p: &CoupledProblem<'_>,
@@ -1823,19 +1886,76 @@ impl CoupledStepper {
         t: f64,
         stat: bool,
     ) {
-        let Some(sm) = p.bridge.support.as_ref() else {
-            return self.step_once(p, track, env, t, stat);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.step_avx2(p, track, env, t, stat) };
+        }
+        self.step_body(p, track, env, t, stat)
+    }
+
+    /// [`Self::step`] compiled for AVX2: four lanes instead of SSE2's two
+    /// in every loop. No FMA is enabled, so the operations and their order
+    /// are those of the portable build and results are bit-identical on
+    /// every x86-64 CPU.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn step_avx2(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        track: &dyn TrackInput,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+    ) {
+        self.step_body(p, track, env, t, stat)
+    }
+
+    /// The step: assembly once, then the solve, repeated by the bearing
+    /// iteration when the bridge has bilinear bearings.
+    #[inline(always)]
+    fn step_body(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        track: &dyn TrackInput,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+    ) {
+        let ag = env.ground_acceleration(t);
+        let Some((sm, mut sup)) = p.bridge.support.as_ref().zip(self.support.take()) else {
+            self.assemble(p, track, env, t, stat, ag);
+            self.solve_step(p, env, t, stat);
+            self.fill_output(p, t, ag);
+            return;
         };
-        let Some(mut sup) = self.support.take() else {
-            return self.step_once(p, track, env, t, stat);
-        };
+        self.assemble(p, track, env, t, stat, ag);
+        self.iterate_bearings(p, env, (t, stat), sm, &mut sup);
+        self.fill_output(p, t, ag);
+        self.bearing_outputs(sm, &sup);
+        self.support = Some(sup);
+    }
+
+    /// Solve the assembled step, iterating on the bilinear bearings'
+    /// pseudo-forces until they converge (docs/DESIGN.md §5;
+    /// `super::bearings`): each iterate re-solves the same factorised
+    /// system with the new pseudo-force load, from the step's start.
+    #[inline(always)]
+    fn iterate_bearings(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        (t, stat): (f64, bool),
+        sm: &super::bearings::SupportModal,
+        sup: &mut super::bearings::SupportStepper,
+    ) {
         let hysteretic = !self.bearing_load.is_empty();
         if hysteretic {
             sup.predict(sm, &mut self.bearing_load);
             self.save_state();
         }
         loop {
-            self.step_once(p, track, env, t, stat);
+            self.solve_step(p, env, t, stat);
             sup.observe(sm, &self.q, &self.grow, &self.f);
             if !hysteretic || sup.update(sm, stat, &mut self.bearing_load) {
                 break;
@@ -1855,9 +1975,17 @@ impl CoupledStepper {
             self.restore_state();
         }
         sup.commit();
-        // Outputs: the absolute mid-span displacement gains its residual
-        // part under the bearing pseudo-forces; the deflection is taken
-        // against the chord.
+    }
+
+    /// The outputs of the support points: the absolute mid-span
+    /// displacement gains its residual part under the bearing
+    /// pseudo-forces; the deflection is taken against the chord; the
+    /// bearings' deformations and forces.
+    fn bearing_outputs(
+        &mut self,
+        sm: &super::bearings::SupportModal,
+        sup: &super::bearings::SupportStepper,
+    ) {
         let o = &mut self.out;
         for l in 0..o.midspan_vert_disp.len() {
             let corr = sup.midspan_correction(sm, l);
@@ -1873,7 +2001,6 @@ impl CoupledStepper {
             o.bearing_deformation.push(sup.bearing_deformation(b));
             o.bearing_force.push(sup.bearing_force(b));
         }
-        self.support = Some(sup);
     }
 
     /// Keep the state at the start of a step, for the bearing iteration.
@@ -1921,56 +2048,37 @@ impl CoupledStepper {
         }
     }
 
-    /// One solve of the coupled step equations.
-    fn step_once(
-        &mut self,
-        p: &CoupledProblem<'_>,
-        track: &dyn TrackInput,
-        env: &dyn EnvironmentInput,
-        t: f64,
-        stat: bool,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { self.step_avx2(p, track, env, t, stat) };
-        }
-        self.step_body(p, track, env, t, stat)
-    }
-
-    /// [`Self::step`] compiled for AVX2: four lanes instead of SSE2's two
-    /// in every loop. No FMA is enabled, so the operations and their order
-    /// are those of the portable build and results are bit-identical on
-    /// every x86-64 CPU.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn step_avx2(
-        &mut self,
-        p: &CoupledProblem<'_>,
-        track: &dyn TrackInput,
-        env: &dyn EnvironmentInput,
-        t: f64,
-        stat: bool,
-    ) {
-        self.step_body(p, track, env, t, stat)
-    }
-
+    /// Stage (a) of a step: everything that does not depend on the
+    /// bearings' pseudo-forces — the bridge's history terms, the contact
+    /// rows at the wheels' positions, the compliance G, the vehicles'
+    /// known forces f₁, and the contact system's factor.
     #[inline(always)]
-    fn step_body(
+    fn assemble(
         &mut self,
         p: &CoupledProblem<'_>,
         track: &dyn TrackInput,
         env: &dyn EnvironmentInput,
         t: f64,
         stat: bool,
+        ag: [f64; 2],
     ) {
+        self.bridge_history(p, stat, ag);
+        self.contact_rows(p, track, t, stat);
+        self.modal_rows(p);
+        self.contact_compliance(p, stat);
+        self.vehicle_loads(p, env, t, stat, ag);
+        self.factor_contact(p, stat);
+    }
+
+    /// The bridge's known modal load without the bearing pseudo-forces,
+    /// wind and bearing dashpots (Eq. 2 with Newmark's relations:
+    /// D q = b + Aᵀ f), into `b0`; and the predicted modal velocities for
+    /// the dashpots' coupling.
+    #[inline(always)]
+    fn bridge_history(&mut self, p: &CoupledProblem<'_>, stat: bool, ag: [f64; 2]) {
         let br = p.bridge;
-        let k = br.k;
         let nm = p.newmark;
-        let ag = env.ground_acceleration(t);
-        let d: &[f64] = if stat { &self.d_static } else { &self.d_dyn };
-        // Bridge (Eq. 2 with Newmark's relations): D q = b + Aᵀ f.
-        for s in 0..k {
+        for s in 0..br.k {
             let w = br.omega[s];
             let c = br.damping[s];
             let mut bs = 0.0;
@@ -1984,32 +2092,26 @@ impl CoupledStepper {
                 // vehicles at t = 0.
                 bs += w * w * q0[s];
             }
-            self.b[s] = bs;
+            self.b0[s] = bs;
         }
-        if !self.bearing_load.is_empty() {
-            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
-            for s in 0..k {
-                self.b[s] += self.bearing_load[s];
+        if !stat && br.off_diagonal.is_some() {
+            for s in 0..br.k {
+                self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
             }
         }
-        if !stat {
-            env.add_bridge_modal_force(t, &mut self.b);
-            if let Some(off) = &br.off_diagonal {
-                // Bearing dashpots' modal coupling, with the predicted
-                // velocities.
-                for s in 0..k {
-                    self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
-                }
-                gemv_add(&mut self.b, -1.0, off, &self.qd_pred);
-            }
-        }
-        // Contact coordinates of every wheelset; the prescribed relative
-        // displacements r (irregularity, hunting) at x(t) and, for their
-        // velocity and acceleration, at x ± h: ṙ = ẋ r', r̈ = ẋ² r''. The
-        // spatial step h = 0.1 m smooths the kinks of the sampled profile
-        // (the simulated band has wavelengths ≥ 1 m; r'' is then within 3 %)
-        // which would otherwise spike the wheels' inertia forces.
-        let m = self.rows.len();
+    }
+
+    /// Contact coordinates of every wheelset: their rows over generalised
+    /// coordinates (by template where the rail has one), the wheelset
+    /// blocks, and the prescribed relative displacements r (irregularity,
+    /// hunting) at x(t) and, for their velocity and acceleration, at x ± h:
+    /// ṙ = ẋ r', r̈ = ẋ² r''. The spatial step h = 0.1 m smooths the kinks
+    /// of the sampled profile (the simulated band has wavelengths ≥ 1 m;
+    /// r'' is then within 3 %) which would otherwise spike the wheels'
+    /// inertia forces.
+    #[inline(always)]
+    fn contact_rows(&mut self, p: &CoupledProblem<'_>, track: &dyn TrackInput, t: f64, stat: bool) {
+        let br = p.bridge;
         self.r_dot.fill(0.0);
         self.r_acc.fill(0.0);
         self.on.clear();
@@ -2111,9 +2213,15 @@ impl CoupledStepper {
             }
             base += mm.n_wheel();
         }
-        // The rows over generalised coordinates, A = W Φ (m × k) and
-        // G = W H Wᵀ (dynamic) or A Λ⁻¹ Aᵀ + W G_r Wᵀ (static).
-        for c in 0..m {
+    }
+
+    /// The rows over generalised coordinates as mode shapes: A = W Φ
+    /// (m × k).
+    #[inline(always)]
+    fn modal_rows(&mut self, p: &CoupledProblem<'_>) {
+        let br = p.bridge;
+        let k = br.k;
+        for c in 0..self.rows.len() {
             let row = &mut self.a[c * k..(c + 1) * k];
             if let [(g0, w0), (g1, w1), (g2, w2), (g3, w3)] = self.grow[c][..] {
                 // One pass over the four mode-shape rows.
@@ -2133,6 +2241,16 @@ impl CoupledStepper {
                 }
             }
         }
+    }
+
+    /// The rails' compliance at the contact coordinates, G = W H Wᵀ
+    /// (dynamic) or A Λ⁻¹ Aᵀ + W G_r Wᵀ (static).
+    #[inline(always)]
+    fn contact_compliance(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+        let br = p.bridge;
+        let k = br.k;
+        let m = self.rows.len();
+        let d: &[f64] = if stat { &self.d_static } else { &self.d_dyn };
         let ng = br.n_gen;
         let nh = self.flex.n;
         // Rows of four inside H packed for the 4 × 4 kernel; a row on a
@@ -2216,20 +2334,20 @@ impl CoupledStepper {
                 self.g[j * m + i] = sum;
             }
         }
-        // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
-        // `eta`, which the solve overwrites with η.
-        let d_inv: &[f64] = if stat {
-            &self.d_static_inv
-        } else {
-            &self.d_dyn_inv
-        };
-        for s in 0..k {
-            self.bd[s] = self.b[s] * d_inv[s];
-        }
-        for c in 0..m {
-            self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
-        }
-        // Vehicles: f₁, the wheel forces without the rails' motion.
+    }
+
+    /// Vehicles: their Newmark history x, environmental loads F_v, and f₁,
+    /// the wheel forces without the rails' motion.
+    #[inline(always)]
+    fn vehicle_loads(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+        ag: [f64; 2],
+    ) {
+        let nm = p.newmark;
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let mm = &veh.matrices;
@@ -2286,10 +2404,85 @@ impl CoupledStepper {
             }
             base += nw;
         }
-        // The contact solve: η, then f = f₁ − Z η.
-        if stat || !self.solve_symmetric(p) {
-            self.solve_general(p, stat);
+    }
+
+    /// Factorise the contact system — in its symmetric form where it can,
+    /// else the general one — and keep G f₁ for the right-hand side.
+    #[inline(always)]
+    fn factor_contact(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+        let m = self.rows.len();
+        for i in 0..m {
+            self.gf1[i] = if self.grow[i].is_empty() {
+                0.0
+            } else {
+                dot(&self.g[i * m..(i + 1) * m], &self.f1)
+            };
         }
+        self.factor = if !stat && self.factor_symmetric(p) {
+            ContactFactor::Symmetric
+        } else if self.factor_general(p, stat) {
+            ContactFactor::General
+        } else {
+            ContactFactor::Singular
+        };
+    }
+
+    /// Stage (b) of a step: the bridge's right-hand side with the bearing
+    /// pseudo-force load, η₀ = A D⁻¹ b, the contact solve with the kept
+    /// factor, the contact forces and the new state.
+    #[inline(always)]
+    fn solve_step(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+    ) {
+        let k = p.bridge.k;
+        self.b.copy_from_slice(&self.b0);
+        if !self.bearing_load.is_empty() {
+            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
+            for s in 0..k {
+                self.b[s] += self.bearing_load[s];
+            }
+        }
+        if !stat {
+            env.add_bridge_modal_force(t, &mut self.b);
+            if let Some(off) = &p.bridge.off_diagonal {
+                // Bearing dashpots' modal coupling, with the predicted
+                // velocities.
+                gemv_add(&mut self.b, -1.0, off, &self.qd_pred);
+            }
+        }
+        // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
+        // `eta`, which the solve overwrites with η.
+        let d_inv: &[f64] = if stat {
+            &self.d_static_inv
+        } else {
+            &self.d_dyn_inv
+        };
+        for s in 0..k {
+            self.bd[s] = self.b[s] * d_inv[s];
+        }
+        for c in 0..self.rows.len() {
+            self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
+        }
+        match self.factor {
+            ContactFactor::Symmetric => self.solve_symmetric(p),
+            ContactFactor::General => self.solve_general(),
+            ContactFactor::Singular => self.eta.fill(f64::NAN),
+        }
+        self.update_bridge(p, stat);
+        self.update_vehicles(p, stat);
+    }
+
+    /// The contact forces f = f₁ − Z η, and the bridge's modal update
+    /// q = D⁻¹ (b + Aᵀ f) with Newmark's correctors.
+    #[inline(always)]
+    fn update_bridge(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+        let k = p.bridge.k;
+        let m = self.rows.len();
+        let nm = p.newmark;
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let nw = veh.matrices.n_wheel();
@@ -2299,7 +2492,6 @@ impl CoupledStepper {
             gemv_add(f, -1.0, z, &self.eta[base..base + nw]);
             base += nw;
         }
-        // Bridge modal update: q = D⁻¹ (b + Aᵀ f).
         // Rows of A four at a time: one pass over Aᵀ f per four rows
         // (rows off the bridge are zero).
         self.fa.fill(0.0);
@@ -2338,7 +2530,13 @@ impl CoupledStepper {
                 self.qa[s] = an;
             }
         }
-        // Vehicles and wheelsets.
+    }
+
+    /// The vehicles' free DOFs v = S⁻¹ (b_v − Y η) and wheelset
+    /// coordinates, with Newmark's correctors.
+    #[inline(always)]
+    fn update_vehicles(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+        let nm = p.newmark;
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
             let mm = &veh.matrices;
@@ -2391,13 +2589,13 @@ impl CoupledStepper {
             }
             base += nw;
         }
-        self.fill_output(p, t, ag);
     }
 
-    /// The contact solve in its general form, (I + G Z) η = η₀ + G f₁
-    /// (`eta` holds η₀ on entry, η on exit), Z block-diagonal by vehicle:
-    /// used for the static solve and for vehicles whose Z is singular.
-    fn solve_general(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+    /// Factorise the contact system in its general form, I + G Z, by LU
+    /// (Z block-diagonal by vehicle): used for the static solve and for
+    /// vehicles whose Z is singular. False when it is singular.
+    #[inline(always)]
+    fn factor_general(&mut self, p: &CoupledProblem<'_>, stat: bool) -> bool {
         let m = self.rows.len();
         self.lhs.fill(0.0);
         for i in 0..m {
@@ -2419,24 +2617,32 @@ impl CoupledStepper {
             }
             base += nw;
         }
-        for i in 0..m {
-            if !self.grow[i].is_empty() {
-                self.eta[i] += dot(&self.g[i * m..(i + 1) * m], &self.f1);
-            }
-        }
-        if !lu_solve_in_place(&mut self.lhs, m, &mut self.eta) {
-            self.eta.fill(f64::NAN);
-        }
+        lu_factor_in_place(&mut self.lhs, m, &mut self.lu_pivots)
     }
 
-    /// The contact solve in symmetric form over the on-bridge coordinates
-    /// O: with ψ = Z_OO η_O, (Z_OO⁻¹ + G_OO) ψ = η₀ + G f₁, whose matrix
-    /// is symmetric positive definite (the vehicles' dynamic compliance
-    /// plus the rails'), by Cholesky; off the bridge η = 0 (rigid ground).
-    /// Half the work of the general form. False, with nothing changed,
-    /// when a vehicle's Z_OO is not positive definite or the matrix fails
-    /// to factor.
-    fn solve_symmetric(&mut self, p: &CoupledProblem<'_>) -> bool {
+    /// The contact solve in its general form, (I + G Z) η = η₀ + G f₁
+    /// (`eta` holds η₀ on entry, η on exit), with the factor of
+    /// [`Self::factor_general`].
+    #[inline(always)]
+    fn solve_general(&mut self) {
+        let m = self.rows.len();
+        for i in 0..m {
+            if !self.grow[i].is_empty() {
+                self.eta[i] += self.gf1[i];
+            }
+        }
+        lu_solve_factored(&self.lhs, m, &self.lu_pivots, &mut self.eta);
+    }
+
+    /// Factorise the contact system in symmetric form over the on-bridge
+    /// coordinates O: with ψ = Z_OO η_O, (Z_OO⁻¹ + G_OO) ψ = η₀ + G f₁,
+    /// whose matrix is symmetric positive definite (the vehicles' dynamic
+    /// compliance plus the rails'), by Cholesky; off the bridge η = 0
+    /// (rigid ground). Half the work of the general form. False when a
+    /// vehicle's Z_OO is not positive definite or the matrix fails to
+    /// factor.
+    #[inline(always)]
+    fn factor_symmetric(&mut self, p: &CoupledProblem<'_>) -> bool {
         let m = self.rows.len();
         let mut base = 0;
         for (vi, veh) in p.vehicles.iter().enumerate() {
@@ -2471,7 +2677,6 @@ impl CoupledStepper {
             // Every coordinate on the bridge: G's lower triangle as it is.
             for i in 0..m {
                 a[i * ld..i * ld + i + 1].copy_from_slice(&self.g[i * m..i * m + i + 1]);
-                self.psi[i] = self.eta[i] + dot(&self.g[i * m..(i + 1) * m], &self.f1);
             }
         } else {
             // The lower triangle over the active coordinates.
@@ -2479,7 +2684,6 @@ impl CoupledStepper {
                 for (jj, &j) in self.active[..=ii].iter().enumerate() {
                     a[ii * ld + jj] = self.g[i * m + j];
                 }
-                self.psi[ii] = self.eta[i] + dot(&self.g[i * m..(i + 1) * m], &self.f1);
             }
         }
         // Vehicles are contiguous in the coordinates, so each one's active
@@ -2498,9 +2702,19 @@ impl CoupledStepper {
                 off += nv;
             }
         }
-        if !cholesky_solve_in_place(a, n, ld, &mut self.psi[..n]) {
-            return false;
+        cholesky_factor_in_place(a, n, ld)
+    }
+
+    /// The contact solve in symmetric form with the factor of
+    /// [`Self::factor_symmetric`]: ψ, then η_O = Z_OO⁻¹ ψ per vehicle
+    /// (`eta` holds η₀ on entry, η on exit; zero off the bridge).
+    #[inline(always)]
+    fn solve_symmetric(&mut self, p: &CoupledProblem<'_>) {
+        let n = self.active.len();
+        for (ii, &i) in self.active.iter().enumerate() {
+            self.psi[ii] = self.eta[i] + self.gf1[i];
         }
+        cholesky_solve_factored(&self.chol, n, self.chol_ld, &mut self.psi[..n]);
         // η_O = Z_OO⁻¹ ψ per vehicle (by columns), zero off the bridge.
         self.eta.fill(0.0);
         let (mut base, mut off) = (0, 0);
@@ -2518,7 +2732,6 @@ impl CoupledStepper {
             }
             base += veh.matrices.n_wheel();
         }
-        true
     }
 
     fn fill_output(&mut self, p: &CoupledProblem<'_>, t: f64, ag: [f64; 2]) {
@@ -2774,6 +2987,79 @@ mod tests {
         assert!(worst < 1e-13, "worst relative difference {worst:e}");
     }
 
+    /// The one-pass elimination of [A | b] the stepper used before the
+    /// factor was kept (the reference of the split's bit-identity).
+    fn lu_one_pass(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+        for c in 0..n {
+            let mut p = c;
+            let mut best = a[c * n + c].abs();
+            for r in c + 1..n {
+                let v = a[r * n + c].abs();
+                if v > best {
+                    best = v;
+                    p = r;
+                }
+            }
+            if !(best > 0.0 && best.is_finite()) {
+                return false;
+            }
+            if p != c {
+                for j in 0..n {
+                    a.swap(c * n + j, p * n + j);
+                }
+                b.swap(c, p);
+            }
+            for r in c + 1..n {
+                let f = a[r * n + c] / a[c * n + c];
+                if f != 0.0 {
+                    for j in c + 1..n {
+                        a[r * n + j] -= f * a[c * n + j];
+                    }
+                    b[r] -= f * b[c];
+                }
+            }
+        }
+        for c in (0..n).rev() {
+            let mut s = b[c];
+            for j in c + 1..n {
+                s -= a[c * n + j] * b[j];
+            }
+            b[c] = s / a[c * n + c];
+        }
+        true
+    }
+
+    /// The kept LU factor solves bit-identically to the one-pass
+    /// elimination, for several right-hand sides of one factor, on random
+    /// non-symmetric systems that need row swaps (and with exact zeros in
+    /// the matrix, whose multipliers are skipped).
+    #[test]
+    fn kept_lu_factor_solves_bit_identically() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in [1usize, 2, 7, 24, 31] {
+            let mut a: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            for v in a.iter_mut().step_by(5) {
+                *v = 0.0;
+            }
+            a[0] = 1e-3; // a small first pivot: a swap is needed (n > 1)
+            let mut factor = a.clone();
+            let mut piv = vec![0; n];
+            assert!(lu_factor_in_place(&mut factor, n, &mut piv));
+            assert!(n < 2 || piv.iter().enumerate().any(|(c, &p)| p != c));
+            for _ in 0..3 {
+                let b: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let (mut x_ref, mut x) = (b.clone(), b.clone());
+                assert!(lu_one_pass(&mut a.clone(), n, &mut x_ref));
+                lu_solve_factored(&factor, n, &piv, &mut x);
+                for (c, (xr, xk)) in x_ref.iter().zip(&x).enumerate() {
+                    assert_eq!(xr.to_bits(), xk.to_bits(), "n = {n}, entry {c}");
+                }
+            }
+        }
+        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
+        assert!(!lu_factor_in_place(&mut singular, 2, &mut [0; 2]));
+    }
+
     /// The Cholesky solve (strided storage) agrees with Gaussian
     /// elimination on random SPD systems and refuses an indefinite one.
     #[test]
@@ -2796,8 +3082,11 @@ mod tests {
                 strided[i * ld..i * ld + i + 1].copy_from_slice(&dense[i * n..i * n + i + 1]);
             }
             let (mut x_chol, mut x_lu) = (b0.clone(), b0.clone());
-            assert!(cholesky_solve_in_place(&mut strided, n, ld, &mut x_chol));
-            assert!(lu_solve_in_place(&mut dense, n, &mut x_lu));
+            assert!(cholesky_factor_in_place(&mut strided, n, ld));
+            cholesky_solve_factored(&strided, n, ld, &mut x_chol);
+            let mut piv = vec![0; n];
+            assert!(lu_factor_in_place(&mut dense, n, &mut piv));
+            lu_solve_factored(&dense, n, &piv, &mut x_lu);
             for (c, l) in x_chol.iter().zip(&x_lu) {
                 assert!(
                     (c - l).abs() < 1e-12 * l.abs().max(1e-3),
@@ -2806,11 +3095,6 @@ mod tests {
             }
         }
         let mut indefinite = vec![1.0, 0.0, 2.0, 1.0];
-        assert!(!cholesky_solve_in_place(
-            &mut indefinite,
-            2,
-            2,
-            &mut [1.0, 1.0]
-        ));
+        assert!(!cholesky_factor_in_place(&mut indefinite, 2, 2));
     }
 }
