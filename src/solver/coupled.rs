@@ -1155,6 +1155,10 @@ struct VehicleScratch {
     /// Whether F_v has a non-zero entry this step.
     loaded: bool,
     vnew: Vec<f64>,
+    /// P x of this step (see [`VehicleStep::pv`]), and whether it is
+    /// computed yet.
+    px: Vec<f64>,
+    px_ready: bool,
     /// M_vv ι for a rigid vertical (0) and lateral (1) translation (empty
     /// when the model has no such influence vector).
     m_infl_v: [Vec<f64>; 2],
@@ -1194,6 +1198,8 @@ impl VehicleScratch {
             fv: vec![0.0; nv],
             loaded: false,
             vnew: vec![0.0; nv],
+            px: vec![0.0; nv],
+            px_ready: false,
             m_infl_v,
             m_infl_w,
         }
@@ -1925,12 +1931,12 @@ impl CoupledStepper {
         let ag = env.ground_acceleration(t);
         let Some((sm, mut sup)) = p.bridge.support.as_ref().zip(self.support.take()) else {
             self.assemble(p, track, env, t, stat, ag);
-            self.solve_step(p, env, t, stat);
+            self.solve_step(p, stat);
             self.fill_output(p, t, ag);
             return;
         };
         self.assemble(p, track, env, t, stat, ag);
-        self.iterate_bearings(p, env, (t, stat), sm, &mut sup);
+        self.iterate_bearings(p, (t, stat), sm, &mut sup);
         self.fill_output(p, t, ag);
         self.bearing_outputs(sm, &sup);
         self.support = Some(sup);
@@ -1944,7 +1950,6 @@ impl CoupledStepper {
     fn iterate_bearings(
         &mut self,
         p: &CoupledProblem<'_>,
-        env: &dyn EnvironmentInput,
         (t, stat): (f64, bool),
         sm: &super::bearings::SupportModal,
         sup: &mut super::bearings::SupportStepper,
@@ -1955,7 +1960,7 @@ impl CoupledStepper {
             self.save_state();
         }
         loop {
-            self.solve_step(p, env, t, stat);
+            self.solve_step(p, stat);
             sup.observe(sm, &self.q, &self.grow, &self.f);
             if !hysteretic || sup.update(sm, stat, &mut self.bearing_load) {
                 break;
@@ -2062,7 +2067,7 @@ impl CoupledStepper {
         stat: bool,
         ag: [f64; 2],
     ) {
-        self.bridge_history(p, stat, ag);
+        self.bridge_history(p, env, t, stat, ag);
         self.contact_rows(p, track, t, stat);
         self.modal_rows(p);
         self.contact_compliance(p, stat);
@@ -2070,12 +2075,18 @@ impl CoupledStepper {
         self.factor_contact(p, stat);
     }
 
-    /// The bridge's known modal load without the bearing pseudo-forces,
-    /// wind and bearing dashpots (Eq. 2 with Newmark's relations:
-    /// D q = b + Aᵀ f), into `b0`; and the predicted modal velocities for
-    /// the dashpots' coupling.
+    /// The bridge's known modal load but the bearing pseudo-forces (Eq. 2
+    /// with Newmark's relations: D q = b + Aᵀ f): history terms, −Γ a_g,
+    /// the modal wind force and the bearing dashpots' coupling, into `b0`.
     #[inline(always)]
-    fn bridge_history(&mut self, p: &CoupledProblem<'_>, stat: bool, ag: [f64; 2]) {
+    fn bridge_history(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+        ag: [f64; 2],
+    ) {
         let br = p.bridge;
         let nm = p.newmark;
         for s in 0..br.k {
@@ -2094,9 +2105,15 @@ impl CoupledStepper {
             }
             self.b0[s] = bs;
         }
-        if !stat && br.off_diagonal.is_some() {
-            for s in 0..br.k {
-                self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
+        if !stat {
+            env.add_bridge_modal_force(t, &mut self.b0);
+            if let Some(off) = &br.off_diagonal {
+                // Bearing dashpots' modal coupling, with the predicted
+                // velocities.
+                for s in 0..br.k {
+                    self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
+                }
+                gemv_add(&mut self.b0, -1.0, off, &self.qd_pred);
             }
         }
     }
@@ -2373,6 +2390,7 @@ impl CoupledStepper {
                 }
             }
             sc.x[o_r..o_r + nw].copy_from_slice(rv);
+            sc.px_ready = false;
             // Environmental loads on the vehicle: seismic inertia (relative
             // coordinates) and wind.
             sc.fv.fill(0.0);
@@ -2431,27 +2449,14 @@ impl CoupledStepper {
     /// pseudo-force load, η₀ = A D⁻¹ b, the contact solve with the kept
     /// factor, the contact forces and the new state.
     #[inline(always)]
-    fn solve_step(
-        &mut self,
-        p: &CoupledProblem<'_>,
-        env: &dyn EnvironmentInput,
-        t: f64,
-        stat: bool,
-    ) {
+    fn solve_step(&mut self, p: &CoupledProblem<'_>, stat: bool) {
         let k = p.bridge.k;
         self.b.copy_from_slice(&self.b0);
         if !self.bearing_load.is_empty() {
-            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
+            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5), last:
+            // until a bearing first yields they are +0 and b is b0 exactly.
             for s in 0..k {
                 self.b[s] += self.bearing_load[s];
-            }
-        }
-        if !stat {
-            env.add_bridge_modal_force(t, &mut self.b);
-            if let Some(off) = &p.bridge.off_diagonal {
-                // Bearing dashpots' modal coupling, with the predicted
-                // velocities.
-                gemv_add(&mut self.b, -1.0, off, &self.qd_pred);
             }
         }
         // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
@@ -2545,9 +2550,14 @@ impl CoupledStepper {
             let sc = &mut self.scratch[vi];
             let eta_v = &self.eta[base..base + nw];
             if nv > 0 {
-                // v = S⁻¹ (b_v − Y η) = S⁻¹ F_v + P x − S⁻¹ Y η.
-                sc.vnew.fill(0.0);
-                gemv_add(&mut sc.vnew, 1.0, &st.pv, &sc.x[..2 * nv + 2 * nw]);
+                // v = S⁻¹ (b_v − Y η) = S⁻¹ F_v + P x − S⁻¹ Y η; P x is
+                // the same for every iterate of the step.
+                if !sc.px_ready {
+                    sc.px.fill(0.0);
+                    gemv_add(&mut sc.px, 1.0, &st.pv, &sc.x[..2 * nv + 2 * nw]);
+                    sc.px_ready = true;
+                }
+                sc.vnew.copy_from_slice(&sc.px);
                 if sc.loaded {
                     gemv_add(&mut sc.vnew, 1.0, &st.s_inv, &sc.fv);
                 }
