@@ -100,6 +100,8 @@ pub fn elastic_contact(
         lateral_creep_coefficient: e.lateral_creep_coefficient,
         gravitational_stiffness: gravitational,
         speed,
+        flange_clearance: e.flange_clearance,
+        flange_stiffness: e.flange_stiffness,
     }
 }
 

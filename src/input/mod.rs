@@ -507,6 +507,13 @@ pub struct ElasticContactParams {
     pub gravitational_stiffness: Option<f64>,
     /// Contact angle parameter ε of the wheel and rail profiles (–) [5.0].
     pub contact_angle_parameter: f64,
+    /// Flangeway clearance δ_f of a wheelset (m): the lateral wheel–rail
+    /// play before a flange touches its rail [0.0091, Cooperrider's
+    /// 0.36 in]. Must be positive.
+    pub flange_clearance: f64,
+    /// Flange contact stiffness k_f of a wheelset (N/m), acting beyond the
+    /// clearance [14.6e6, Cooperrider]; 0 leaves the flange out.
+    pub flange_stiffness: f64,
 }
 
 impl Default for ElasticContactParams {
@@ -517,6 +524,8 @@ impl Default for ElasticContactParams {
             lateral_creep_coefficient: 1.0e7,
             gravitational_stiffness: None,
             contact_angle_parameter: 5.0,
+            flange_clearance: 0.0091,
+            flange_stiffness: 14.6e6,
         }
     }
 }
@@ -723,6 +732,22 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             )
             .in_file(file));
         }
+    }
+    if !(e.flange_clearance > 0.0 && e.flange_clearance.is_finite()) {
+        return Err(Refusal::new(
+            "case.solver.elastic.flange_clearance",
+            e.flange_clearance,
+            "must be positive and finite (m)",
+        )
+        .in_file(file));
+    }
+    if !(e.flange_stiffness >= 0.0 && e.flange_stiffness.is_finite()) {
+        return Err(Refusal::new(
+            "case.solver.elastic.flange_stiffness",
+            e.flange_stiffness,
+            "must be zero (no flange) or positive, and finite (N/m)",
+        )
+        .in_file(file));
     }
     for (k, v) in [
         ("approach_transition_m", s.approach_transition_m),

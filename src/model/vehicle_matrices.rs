@@ -73,6 +73,48 @@ pub struct VehicleMatrices {
     /// in `v` of the first wheelset coordinate, the wheelsets' own DOFs in
     /// the order of `w`; `w` are then the contact points on the rails.
     pub elastic_wheelsets: Option<usize>,
+    /// With the elastic contact and a flange stiffness > 0: the flange
+    /// contact of every wheelset with a lateral coordinate (docs/DESIGN.md
+    /// §3.3). Not in the matrices: the stepper applies it as a force.
+    pub flange: Option<FlangeLaw>,
+}
+
+/// The flange contact of a wheelset (docs/DESIGN.md §3.3): a dead-band
+/// spring on the lateral wheel–rail relative displacement Δy (the
+/// wheelset's lateral DOF minus the rails' lateral coordinate), no force
+/// within the flangeway clearance, |Δy| ≤ δ_f, and k_f (|Δy| − δ_f)
+/// beyond it, pushing the wheelset back and the rail outwards
+/// (Cooperrider's truck model, §13).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlangeLaw {
+    /// Flangeway clearance δ_f (m): the lateral play before a flange
+    /// touches its rail.
+    pub clearance: f64,
+    /// Flange contact stiffness k_f (N/m) of one wheelset.
+    pub stiffness: f64,
+}
+
+impl FlangeLaw {
+    /// The flange force on the rail (N, positive along +Δy; the wheelset
+    /// takes its opposite) at relative displacement `dy` (m):
+    /// k_f (|Δy| − δ_f) sgn Δy beyond the clearance, else 0.
+    pub fn force(&self, dy: f64) -> f64 {
+        let excess = dy.abs() - self.clearance;
+        if excess > 0.0 {
+            self.stiffness * excess.copysign(dy)
+        } else {
+            0.0
+        }
+    }
+
+    /// dF/dΔy at `dy`: k_f in flange contact, 0 within the clearance.
+    pub fn tangent(&self, dy: f64) -> f64 {
+        if dy.abs() > self.clearance {
+            self.stiffness
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The linearised elastic wheel–rail contact of one vehicle (docs/DESIGN.md §3.3,
@@ -90,6 +132,12 @@ pub struct ElasticContact {
     /// Running speed (m/s): the creep force on a wheelset is
     /// −2 f₂₂ (ẏ_wheelset − ẏ_contact)/v, a dashpot of 2 f₂₂/v.
     pub speed: f64,
+    /// Flangeway clearance δ_f of a wheelset (m): see [`FlangeLaw`].
+    pub flange_clearance: f64,
+    /// Flange contact stiffness k_f of a wheelset (N/m); 0 leaves the
+    /// flange out (the lateral law is then k_g and the creep dashpot
+    /// alone).
+    pub flange_stiffness: f64,
 }
 
 /// Linearised Hertz stiffness of a wheel under static load P₀ (N): with
@@ -110,7 +158,9 @@ impl VehicleMatrices {
     /// the roll coordinate their moment about the axle (2 k_H b²), the
     /// lateral coordinate the gravitational stiffness and the creep dashpot
     /// 2 f₂₂ / v. Static loads stay on the contact points, so the springs
-    /// carry the weight from the static solve on.
+    /// carry the weight from the static solve on. The flange (k_f > 0) is
+    /// kept as a [`FlangeLaw`] for the stepper, which applies it as a
+    /// force.
     pub fn with_elastic_contact(&self, c: &ElasticContact) -> Self {
         let (nv, nw) = (self.n_free(), self.n_wheel());
         let n = nv + nw;
@@ -174,6 +224,10 @@ impl VehicleMatrices {
             influence,
             total_mass: self.total_mass,
             elastic_wheelsets: Some(nv),
+            flange: (c.flange_stiffness > 0.0).then_some(FlangeLaw {
+                clearance: c.flange_clearance,
+                stiffness: c.flange_stiffness,
+            }),
         }
     }
 
@@ -230,6 +284,7 @@ impl VehicleMatrices {
             influence: [vec![], vec![]],
             total_mass: 0.0,
             elastic_wheelsets: None,
+            flange: None,
         }
     }
 
@@ -259,6 +314,7 @@ impl VehicleMatrices {
             influence: [vec![1.0], vec![0.0]],
             total_mass: mass,
             elastic_wheelsets: None,
+            flange: None,
         }
     }
 
@@ -405,6 +461,7 @@ impl VehicleMatrices {
             influence,
             total_mass: p.total_mass(),
             elastic_wheelsets: None,
+            flange: None,
         }
     }
 }

@@ -452,7 +452,7 @@ impl SupportStepper {
 }
 
 /// Dense LU with partial pivoting, in place; false if singular.
-fn solve_dense(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+pub(super) fn solve_dense(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     for col in 0..n {
         let p = (col..n)
             .max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))

@@ -1546,7 +1546,29 @@ pub struct CoupledStepper {
     support: Option<super::bearings::SupportStepper>,
     bearing_load: Vec<f64>,
     saved: Vec<Vec<f64>>,
-    bearing_failure: Option<(f64, String)>,
+    /// The first failure of a step's iteration (bearings or flanges) to
+    /// converge: its time and reason.
+    iteration_failure: Option<(f64, String)>,
+    /// The flange contacts' state and iteration (docs/DESIGN.md §3.3, §5;
+    /// None without flanges).
+    flange: Option<super::flange::FlangeStepper>,
+    /// The step's f₁, G f₁ and vehicle loads without the flange
+    /// pseudo-forces, kept while an iterate has them added.
+    flange_base: FlangeBase,
+}
+
+/// Scratch of the flange pseudo-forces (see [`CoupledStepper::add_flange_loads`]).
+#[derive(Default)]
+struct FlangeBase {
+    f1: Vec<f64>,
+    gf1: Vec<f64>,
+    fv: Vec<Vec<f64>>,
+    loaded: Vec<bool>,
+    /// The change of f₁ by the pseudo-forces, and the compliance
+    /// columns' solve vectors (η, G Δf₁).
+    df1: Vec<f64>,
+    eta: Vec<f64>,
+    gdf1: Vec<f64>,
 }
 
 /// A wheelset's (vertical, lateral) wheel–rail relative displacement (m)
@@ -1808,7 +1830,19 @@ impl CoupledStepper {
                 Vec::new()
             },
             saved: Vec::new(),
-            bearing_failure: None,
+            iteration_failure: None,
+            flange: super::flange::FlangeStepper::new(
+                &p.vehicles.iter().map(|v| &v.matrices).collect::<Vec<_>>(),
+            ),
+            flange_base: FlangeBase {
+                f1: vec![0.0; m],
+                gf1: vec![0.0; m],
+                fv: nb(&|m| m.n_free()),
+                loaded: vec![false; p.vehicles.len()],
+                df1: vec![0.0; m],
+                eta: vec![0.0; m],
+                gdf1: vec![0.0; m],
+            },
         }
     }
 
@@ -1851,7 +1885,7 @@ impl CoupledStepper {
     /// A state that is not finite, or so large that no physical response
     /// can be meant (|x| > 1e30 in m, rad or modal units), is divergence.
     fn check(&self, t: f64) -> Option<RunStatus> {
-        if let Some((tf, reason)) = &self.bearing_failure {
+        if let Some((tf, reason)) = &self.iteration_failure {
             return Some(RunStatus::Diverged {
                 t: *tf,
                 reason: reason.clone(),
@@ -1917,8 +1951,8 @@ impl CoupledStepper {
         self.step_body(p, track, env, t, stat)
     }
 
-    /// The step: assembly once, then the solve, repeated by the bearing
-    /// iteration when the bridge has bilinear bearings.
+    /// The step: assembly once, then the solve, repeated by the iteration
+    /// when the bridge has bilinear bearings or the wheelsets flanges.
     #[inline(always)]
     fn step_body(
         &mut self,
@@ -1929,57 +1963,228 @@ impl CoupledStepper {
         stat: bool,
     ) {
         let ag = env.ground_acceleration(t);
-        let Some((sm, mut sup)) = p.bridge.support.as_ref().zip(self.support.take()) else {
-            self.assemble(p, track, env, t, stat, ag);
-            self.solve_step(p, stat);
+        let support = p.bridge.support.as_ref().zip(self.support.take());
+        let flange = self.flange.take();
+        self.assemble(p, track, env, t, stat, ag);
+        if support.is_none() && flange.is_none() {
+            self.solve_step(p, env, t, stat, None);
             self.fill_output(p, t, ag);
             return;
-        };
-        self.assemble(p, track, env, t, stat, ag);
-        self.iterate_bearings(p, (t, stat), sm, &mut sup);
+        }
+        let (support, flange) = self.iterate(p, env, (t, stat), support, flange);
         self.fill_output(p, t, ag);
-        self.bearing_outputs(sm, &sup);
-        self.support = Some(sup);
+        if let Some((sm, sup)) = support {
+            self.bearing_outputs(sm, &sup);
+            self.support = Some(sup);
+        }
+        self.flange = flange;
     }
 
-    /// Solve the assembled step, iterating on the bilinear bearings'
-    /// pseudo-forces until they converge (docs/DESIGN.md §5;
-    /// `super::bearings`): each iterate re-solves the same factorised
-    /// system with the new pseudo-force load, from the step's start.
+    /// Solve the assembled step, iterating on the bilinear bearings' and
+    /// the flanges' pseudo-forces until both converge (docs/DESIGN.md §5;
+    /// `super::bearings`, `super::flange`): each iterate re-solves the same
+    /// factorised system with the new pseudo-forces, from the step's start.
+    /// Each has its own Newton update; a step that has not converged in
+    /// the solves allowed ends the run as diverged.
     #[inline(always)]
-    fn iterate_bearings(
+    fn iterate<'s>(
         &mut self,
         p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
         (t, stat): (f64, bool),
-        sm: &super::bearings::SupportModal,
-        sup: &mut super::bearings::SupportStepper,
+        mut support: Option<(
+            &'s super::bearings::SupportModal,
+            super::bearings::SupportStepper,
+        )>,
+        mut flange: Option<super::flange::FlangeStepper>,
+    ) -> (
+        Option<(
+            &'s super::bearings::SupportModal,
+            super::bearings::SupportStepper,
+        )>,
+        Option<super::flange::FlangeStepper>,
     ) {
-        let hysteretic = !self.bearing_load.is_empty();
-        if hysteretic {
+        let hysteretic = support.is_some() && !self.bearing_load.is_empty();
+        if hysteretic && let Some((sm, sup)) = support.as_mut() {
             sup.predict(sm, &mut self.bearing_load);
+        }
+        if let Some(fl) = flange.as_mut() {
+            fl.predict(stat);
+        }
+        if hysteretic || flange.is_some() {
             self.save_state();
         }
+        let mut solves = 0;
         loop {
-            self.solve_step(p, stat);
-            sup.observe(sm, &self.q, &self.grow, &self.f);
-            if !hysteretic || sup.update(sm, stat, &mut self.bearing_load) {
+            self.solve_step(p, env, t, stat, flange.as_ref());
+            solves += 1;
+            let mut bearings_done = true;
+            if let Some((sm, sup)) = support.as_mut() {
+                sup.observe(sm, &self.q, &self.grow, &self.f);
+                bearings_done = !hysteretic || sup.update(sm, stat, &mut self.bearing_load);
+            }
+            let mut flanges_done = true;
+            if let Some(fl) = flange.as_mut() {
+                flanges_done = fl.observe(&self.v, &self.w);
+                if !flanges_done {
+                    if !fl.compliance_ready {
+                        self.flange_compliance(p, stat, fl);
+                    }
+                    fl.newton();
+                }
+            }
+            if bearings_done && flanges_done {
                 break;
             }
-            if sup.iterations >= super::bearings::BEARING_MAX_ITERATIONS {
-                if self.bearing_failure.is_none() {
-                    self.bearing_failure = Some((
-                        t,
-                        format!(
+            if solves >= super::bearings::BEARING_MAX_ITERATIONS {
+                if self.iteration_failure.is_none() {
+                    let reason = match (&support, &flange) {
+                        (Some((_, sup)), _) if !bearings_done => format!(
                             "the bearing iteration did not converge in {} solves (residual {:.3e} Q_d)",
                             sup.iterations, sup.residual
                         ),
-                    ));
+                        (_, Some(fl)) => format!(
+                            "the flange contact iteration did not converge in {solves} solves (residual {:.3e} × its tolerance of {:.0e} axle loads)",
+                            fl.residual,
+                            super::flange::FLANGE_TOLERANCE
+                        ),
+                        _ => format!("the step's iteration did not converge in {solves} solves"),
+                    };
+                    self.iteration_failure = Some((t, reason));
                 }
                 break;
             }
             self.restore_state();
         }
-        sup.commit();
+        if let Some((_, sup)) = support.as_mut() {
+            sup.commit();
+        }
+        if let Some(fl) = flange.as_mut() {
+            fl.commit();
+        }
+        (support, flange)
+    }
+
+    /// Add the flange pseudo-forces p to the step's known loads, keeping
+    /// the loads without them: on the wheelset's lateral DOF F_v −= p, on
+    /// its contact coordinate F_w += p, so f₁ += F_w − X F_v (X = Yᵀ S⁻¹,
+    /// [`VehicleStep::xs`]) and G f₁ with it.
+    #[inline(always)]
+    fn add_flange_loads(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        stat: bool,
+        fl: &super::flange::FlangeStepper,
+    ) {
+        let m = self.rows.len();
+        let fb = &mut self.flange_base;
+        fb.f1.copy_from_slice(&self.f1);
+        fb.gf1.copy_from_slice(&self.gf1);
+        for (vi, sc) in self.scratch.iter().enumerate() {
+            fb.fv[vi].copy_from_slice(&sc.fv);
+            fb.loaded[vi] = sc.loaded;
+        }
+        fb.df1.fill(0.0);
+        for (s, &ps) in fl.sites.iter().zip(&fl.p) {
+            if ps == 0.0 {
+                continue;
+            }
+            let st = &self.steps[stat as usize][s.vehicle];
+            let base = s.row - s.coordinate;
+            let sc = &mut self.scratch[s.vehicle];
+            sc.fv[s.dof] -= ps;
+            sc.loaded = true;
+            fb.df1[s.row] += ps;
+            for c in 0..p.vehicles[s.vehicle].matrices.n_wheel() {
+                fb.df1[base + c] += ps * st.xs[(c, s.dof)];
+            }
+        }
+        axpy(&mut self.f1, 1.0, &fb.df1);
+        for i in 0..m {
+            if !self.grow[i].is_empty() {
+                self.gf1[i] += dot(&self.g[i * m..(i + 1) * m], &fb.df1);
+            }
+        }
+    }
+
+    /// Return to the loads kept by [`Self::add_flange_loads`].
+    #[inline(always)]
+    fn remove_flange_loads(&mut self) {
+        let fb = &self.flange_base;
+        self.f1.copy_from_slice(&fb.f1);
+        self.gf1.copy_from_slice(&fb.gf1);
+        for (vi, sc) in self.scratch.iter_mut().enumerate() {
+            sc.fv.copy_from_slice(&fb.fv[vi]);
+            sc.loaded = fb.loaded[vi];
+        }
+    }
+
+    /// The step's compliance of the flanges, C_ij = −∂Δy_i/∂p_j, into
+    /// `fl`: for a unit pseudo-force pair at flange j, Δf₁ = e_j + X e_j
+    /// on its vehicle, the contact solve with the kept factor for
+    /// (η₀ = 0, G Δf₁), and the relative displacements Δy_i = Δv_i − Δη_i
+    /// with Δv = S⁻¹ ΔF_v − S⁻¹ Y Δη (the vehicles and the rails
+    /// together: the Jacobian of the flange iteration is exact).
+    #[inline(always)]
+    fn flange_compliance(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        stat: bool,
+        fl: &mut super::flange::FlangeStepper,
+    ) {
+        let m = self.rows.len();
+        let n = fl.sites.len();
+        std::mem::swap(&mut self.eta, &mut self.flange_base.eta);
+        std::mem::swap(&mut self.gf1, &mut self.flange_base.gdf1);
+        for j in 0..n {
+            let sj = fl.sites[j];
+            let st = &self.steps[stat as usize][sj.vehicle];
+            let base = sj.row - sj.coordinate;
+            let nw = p.vehicles[sj.vehicle].matrices.n_wheel();
+            let df1 = &mut self.flange_base.df1;
+            df1.fill(0.0);
+            for c in 0..nw {
+                df1[base + c] = st.xs[(c, sj.dof)];
+            }
+            df1[sj.row] += 1.0;
+            for i in 0..m {
+                self.gf1[i] = if self.grow[i].is_empty() {
+                    0.0
+                } else {
+                    dot(
+                        &self.g[i * m + base..i * m + base + nw],
+                        &df1[base..base + nw],
+                    )
+                };
+            }
+            self.eta.fill(0.0);
+            match self.factor {
+                ContactFactor::Symmetric => self.solve_symmetric(p),
+                ContactFactor::General => self.solve_general(),
+                ContactFactor::Singular => self.eta.fill(f64::NAN),
+            }
+            for (i, si) in fl.sites.iter().enumerate() {
+                let sti = &self.steps[stat as usize][si.vehicle];
+                let bi = si.row - si.coordinate;
+                let nwi = p.vehicles[si.vehicle].matrices.n_wheel();
+                let mut dv = 0.0;
+                for c in 0..nwi {
+                    dv -= sti.sy[(si.dof, c)] * self.eta[bi + c];
+                }
+                if si.vehicle == sj.vehicle {
+                    dv -= sti.s_inv[(si.dof, sj.dof)];
+                }
+                let dw = if self.row_on[si.row] {
+                    self.eta[si.row]
+                } else {
+                    0.0
+                };
+                fl.compliance[i * n + j] = dw - dv;
+            }
+        }
+        std::mem::swap(&mut self.eta, &mut self.flange_base.eta);
+        std::mem::swap(&mut self.gf1, &mut self.flange_base.gdf1);
+        fl.compliance_ready = true;
     }
 
     /// The outputs of the support points: the absolute mid-span
@@ -2067,7 +2272,7 @@ impl CoupledStepper {
         stat: bool,
         ag: [f64; 2],
     ) {
-        self.bridge_history(p, env, t, stat, ag);
+        self.bridge_history(p, stat, ag);
         self.contact_rows(p, track, t, stat);
         self.modal_rows(p);
         self.contact_compliance(p, stat);
@@ -2075,18 +2280,14 @@ impl CoupledStepper {
         self.factor_contact(p, stat);
     }
 
-    /// The bridge's known modal load but the bearing pseudo-forces (Eq. 2
-    /// with Newmark's relations: D q = b + Aᵀ f): history terms, −Γ a_g,
-    /// the modal wind force and the bearing dashpots' coupling, into `b0`.
+    /// The bridge's known modal load without the bearing pseudo-forces,
+    /// wind and bearing dashpots (Eq. 2 with Newmark's relations:
+    /// D q = b + Aᵀ f), into `b0`; and the predicted modal velocities for
+    /// the dashpots' coupling. (The pseudo-forces come before the wind and
+    /// the dashpots in b's sums, as they always have, so that the results
+    /// stay bit-identical: [`Self::solve_step`] adds all three.)
     #[inline(always)]
-    fn bridge_history(
-        &mut self,
-        p: &CoupledProblem<'_>,
-        env: &dyn EnvironmentInput,
-        t: f64,
-        stat: bool,
-        ag: [f64; 2],
-    ) {
+    fn bridge_history(&mut self, p: &CoupledProblem<'_>, stat: bool, ag: [f64; 2]) {
         let br = p.bridge;
         let nm = p.newmark;
         for s in 0..br.k {
@@ -2105,15 +2306,9 @@ impl CoupledStepper {
             }
             self.b0[s] = bs;
         }
-        if !stat {
-            env.add_bridge_modal_force(t, &mut self.b0);
-            if let Some(off) = &br.off_diagonal {
-                // Bearing dashpots' modal coupling, with the predicted
-                // velocities.
-                for s in 0..br.k {
-                    self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
-                }
-                gemv_add(&mut self.b0, -1.0, off, &self.qd_pred);
+        if !stat && br.off_diagonal.is_some() {
+            for s in 0..br.k {
+                self.qd_pred[s] = nm.predicted_velocity(self.qd[s], self.qa[s]);
             }
         }
     }
@@ -2446,17 +2641,35 @@ impl CoupledStepper {
     }
 
     /// Stage (b) of a step: the bridge's right-hand side with the bearing
-    /// pseudo-force load, η₀ = A D⁻¹ b, the contact solve with the kept
+    /// pseudo-force load (and the flanges' on the vehicles), η₀ = A D⁻¹ b, the contact solve with the kept
     /// factor, the contact forces and the new state.
     #[inline(always)]
-    fn solve_step(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+    fn solve_step(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+        flange: Option<&super::flange::FlangeStepper>,
+    ) {
+        let flanged = flange.filter(|f| f.loaded());
+        if let Some(fl) = flanged {
+            self.add_flange_loads(p, stat, fl);
+        }
         let k = p.bridge.k;
         self.b.copy_from_slice(&self.b0);
         if !self.bearing_load.is_empty() {
-            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5), last:
-            // until a bearing first yields they are +0 and b is b0 exactly.
+            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
             for s in 0..k {
                 self.b[s] += self.bearing_load[s];
+            }
+        }
+        if !stat {
+            env.add_bridge_modal_force(t, &mut self.b);
+            if let Some(off) = &p.bridge.off_diagonal {
+                // Bearing dashpots' modal coupling, with the predicted
+                // velocities.
+                gemv_add(&mut self.b, -1.0, off, &self.qd_pred);
             }
         }
         // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
@@ -2479,6 +2692,9 @@ impl CoupledStepper {
         }
         self.update_bridge(p, stat);
         self.update_vehicles(p, stat);
+        if flanged.is_some() {
+            self.remove_flange_loads();
+        }
     }
 
     /// The contact forces f = f₁ − Z η, and the bridge's modal update

@@ -3,5 +3,6 @@
 
 pub mod bearings;
 pub mod coupled;
+pub mod flange;
 pub mod loads;
 pub mod newmark;

@@ -5,5 +5,6 @@ pub mod bilinear_reference;
 pub mod cases;
 pub mod cli;
 pub mod findings;
+pub mod flange_reference;
 pub mod folders;
 pub mod references;

@@ -247,6 +247,10 @@ fn elastic_contact_refuses_braking_and_bad_parameters() {
         ("hertz_stiffness", "-1.0"),
         ("lateral_creep_coefficient", "0.0"),
         ("contact_angle_parameter", "nan"),
+        ("flange_clearance", "0.0"),
+        ("flange_clearance", "inf"),
+        ("flange_stiffness", "-1.0"),
+        ("flange_stiffness", "nan"),
     ] {
         let e = err(&truss_case(
             "elastic",

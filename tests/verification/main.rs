@@ -16,6 +16,7 @@ mod eigen_scaling;
 mod eigen_windows;
 mod elastic_contact;
 mod fe_verification;
+mod flange;
 mod reliability_stats;
 mod similitude;
 mod track_shapes;

@@ -83,6 +83,16 @@ fn missing_key_is_refused_with_its_name() {
 #[test]
 fn non_physical_values_are_refused() {
     refused(
+        "flange-clearance",
+        &format!("{BEAM}[case.solver.elastic]\nflange_clearance = -0.002\n"),
+        &["case.solver.elastic.flange_clearance", "-0.002"],
+    );
+    refused(
+        "flange-stiffness",
+        &format!("{BEAM}[case.solver.elastic]\nflange_stiffness = -5.0\n"),
+        &["case.solver.elastic.flange_stiffness", "-5"],
+    );
+    refused(
         "span",
         &BEAM.replace("span = 25.0", "span = 0.0"),
         &["case.bridge.span", "0"],

@@ -1,0 +1,111 @@
+//! An independent reference for the flange contact (docs/DESIGN.md §3.3):
+//! a vehicle on rigid rails (contact points fixed), its free DOFs
+//! M ÿ + C ẏ + K y = F(t) − Σ_j e_j k_f g(y_j), integrated by adaptive
+//! Dormand–Prince 5(4) with the flange law frozen between events and each
+//! event (a wheelset's |y_j| reaching the clearance δ_f) located by
+//! bisection to 1e-13 s — so that no step straddles a kink of the law.
+//! Written separately from the stepper: no Newmark, no condensation, no
+//! pseudo-force iteration.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::references::dopri5_integrate;
+
+/// The system: matrices of the free DOFs, the wheelsets' lateral DOFs, the
+/// flange law, and a harmonic force F₁ sin(2π f t) on one DOF.
+pub struct FlangeSystem {
+    /// Mass, damping and stiffness of the free DOFs (contact points fixed).
+    pub m: DMatrix<f64>,
+    pub c: DMatrix<f64>,
+    pub k: DMatrix<f64>,
+    /// The wheelsets' lateral DOFs.
+    pub flange_dofs: Vec<usize>,
+    /// Clearance δ_f (m) and stiffness k_f (N/m).
+    pub clearance: f64,
+    pub stiffness: f64,
+    /// The loaded DOF, amplitude (N) and frequency (Hz).
+    pub force_dof: usize,
+    pub amplitude: f64,
+    pub frequency: f64,
+}
+
+/// The frozen law: per flange 0 (free) or the sign of its contact.
+fn pattern(sys: &FlangeSystem, y: &[f64]) -> Vec<i8> {
+    sys.flange_dofs
+        .iter()
+        .map(|&d| {
+            if y[d].abs() > sys.clearance {
+                y[d].signum() as i8
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
+/// The displacements of the free DOFs at t = 0, h, 2h, … up to t_end, from
+/// rest.
+pub fn flange_history(sys: &FlangeSystem, t_end: f64, h: f64) -> Vec<Vec<f64>> {
+    let n = sys.m.nrows();
+    let m_inv = sys.m.clone().try_inverse().expect("mass matrix invertible");
+    let rhs = |pat: &[i8]| {
+        let m_inv = m_inv.clone();
+        let pat = pat.to_vec();
+        move |t: f64, s: &[f64], ds: &mut [f64]| {
+            let y = DVector::from_column_slice(&s[..n]);
+            let v = DVector::from_column_slice(&s[n..]);
+            let mut f = -(&sys.c * &v) - (&sys.k * &y);
+            f[sys.force_dof] +=
+                sys.amplitude * (2.0 * std::f64::consts::PI * sys.frequency * t).sin();
+            for (j, &d) in sys.flange_dofs.iter().enumerate() {
+                if pat[j] != 0 {
+                    f[d] -= sys.stiffness * (y[d] - pat[j] as f64 * sys.clearance);
+                }
+            }
+            let a = &m_inv * f;
+            ds[..n].copy_from_slice(v.as_slice());
+            ds[n..].copy_from_slice(a.as_slice());
+        }
+    };
+    let atol = vec![1e-12; 2 * n];
+    let rtol = 1e-10;
+    let mut state = vec![0.0; 2 * n];
+    let mut pat = pattern(sys, &state[..n]);
+    let mut t = 0.0;
+    let mut step = 1e-5;
+    let mut out = vec![state[..n].to_vec()];
+    let steps = (t_end / h).round() as usize;
+    for i in 1..=steps {
+        let t_next = i as f64 * h;
+        while t < t_next {
+            let mut trial = state.clone();
+            let mut hh = step;
+            dopri5_integrate(rhs(&pat), t, t_next, &mut trial, rtol, &atol, &mut hh);
+            if pattern(sys, &trial[..n]) == pat {
+                state = trial;
+                t = t_next;
+                step = hh;
+                break;
+            }
+            // An event in (t, t_next]: bisect for the first change.
+            let (mut lo, mut hi) = (t, t_next);
+            while hi - lo > 1e-13 {
+                let mid = 0.5 * (lo + hi);
+                let mut s = state.clone();
+                let mut hh = step;
+                dopri5_integrate(rhs(&pat), t, mid, &mut s, rtol, &atol, &mut hh);
+                if pattern(sys, &s[..n]) == pat {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let mut hh = step;
+            dopri5_integrate(rhs(&pat), t, hi, &mut state, rtol, &atol, &mut hh);
+            t = hi;
+            pat = pattern(sys, &state[..n]);
+        }
+        out.push(state[..n].to_vec());
+    }
+    out
+}
