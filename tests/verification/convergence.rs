@@ -187,10 +187,14 @@ fn elastic_contact_at_the_sweep_step_matches_dt_0_1_ms() {
 /// With the elastic contact the wheel–rail relative displacements, ΔP/P
 /// and Q/P respond to wind, support and speed (with the kinematic one the
 /// displacements were the prescribed input, identical for LRB and rigid
-/// and at every wind speed).
+/// and at every wind speed). Checked without the flange, whose dead band
+/// caps the lateral drift near the clearance and so shrinks the support's
+/// share (with it: support 0.5 %, ΔP/P 1.5 %); the flange itself is
+/// checked in `flange.rs`, and here it lowers the lateral displacement.
 #[test]
 fn elastic_wheel_rail_indicators_respond_to_wind_support_and_speed() {
-    let base = every_excitation("elastic", 1e-3);
+    let flanged = every_excitation("elastic", 1e-3);
+    let base = format!("{flanged}\n[case.solver.elastic]\nflange_stiffness = 0.0\n");
     let cases = [
         ("base", base.clone()),
         (
@@ -228,4 +232,10 @@ fn elastic_wheel_rail_indicators_respond_to_wind_support_and_speed() {
             assert!(lat > 0.01, "{name}: lateral {lat}");
         }
     }
+    let with_flange = envelope(&flanged);
+    println!(
+        "with the flange: lateral {:.4e} (without {:.4e})",
+        with_flange.wheel_rail_lat_rel_disp_m, e[0].wheel_rail_lat_rel_disp_m
+    );
+    assert!(with_flange.wheel_rail_lat_rel_disp_m < 0.9 * e[0].wheel_rail_lat_rel_disp_m);
 }
