@@ -5,6 +5,7 @@ pub mod bilinear_reference;
 pub mod cases;
 pub mod cli;
 pub mod findings;
+pub mod flange_reference;
 pub mod folders;
 pub mod full_coupled_reference;
 pub mod references;
