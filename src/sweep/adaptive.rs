@@ -588,7 +588,8 @@ struct Search {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
-    /// The guessed boundary's pair (or the end cell at a guess of 0 or m).
+    /// The guessed boundary's pair (the lowest cell at a guess of 0, the
+    /// top two at a guess of m).
     Start,
     /// Galloping down from `hi`, steps doubling.
     Down,
@@ -622,7 +623,12 @@ impl Search {
         match self.phase {
             Phase::Start => match self.guess {
                 0 => vec![0],
-                g if g == self.m => vec![self.m - 1],
+                // "All safe" is checked on the top two speeds, not the top
+                // one alone: a resonance just below the top speed (unsafe
+                // there, safe at the top) is then seen and reported as a
+                // contradiction instead of passing as an all-safe group.
+                g if g == self.m && g >= 2 => vec![g - 2, g - 1],
+                g if g == self.m => vec![g - 1],
                 g => vec![g - 1, g],
             },
             Phase::Down => vec![self.hi.saturating_sub(self.step).max(self.lo)],
@@ -1057,6 +1063,19 @@ mod tests {
         let c = s.update(vec![(3, false), (4, true)]);
         assert_eq!(c, vec![4]);
         assert_eq!(s.hi, 3);
+    }
+
+    #[test]
+    fn an_all_safe_guess_checks_the_top_two_speeds() {
+        // A resonance just below the top (unsafe at 18 m/s, safe at 20):
+        // the warm start's "all safe" is not taken on the top cell alone.
+        let mut s = Search::new(9, 9);
+        assert_eq!(s.probes(), vec![7, 8]);
+        let c = s.update(vec![(7, false), (8, true)]);
+        assert_eq!(c, vec![8]);
+        assert_eq!(s.hi, 7);
+        assert!(!s.done());
+        assert_eq!(Search::new(1, 1).probes(), vec![0]);
     }
 
     #[test]

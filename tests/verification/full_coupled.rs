@@ -337,7 +337,7 @@ fn report(title: &str, p: &Pair, m: &Measured, secs: f64) {
 
 /// The act-truss with two container vehicles, double running, on an
 /// irregular track with hunting (the shipped grids' defaults), elastic
-/// contact at the grids' dt = 1 ms.
+/// contact without its flange at the paper grids' dt = 1 ms.
 fn crossing_case(support: &str, seismic: &str, fmax: f64, speed: f64) -> Case {
     let toml = format!(
         r#"
@@ -363,6 +363,10 @@ irregularity = "china-60kg-seamless"
 dt = 0.001
 max_frequency_hz = {fmax}
 contact = "elastic"
+# The reference's contact is the linear one: no flange (the flange has its
+# own references in tests/verification/flange.rs).
+[case.solver.elastic]
+flange_stiffness = 0.0
 "#
     );
     case_from_str(&toml, "full_coupled.toml").expect("case")

@@ -263,7 +263,9 @@ fn the_speed_limit_search_gives_the_exhaustive_table_with_fewer_cells() {
     assert_eq!(sr["exhaustive_cells"], 21);
     assert_eq!(sr["exhaustive_samples_max"], 21 * 160);
     assert!(sr["contradictions"].as_array().expect("list").is_empty());
-    assert!(visited <= 12, "{visited} cells");
+    // Measured 13 of 21 (11 before an all-safe guess was checked on the
+    // top two speeds instead of the top one).
+    assert!(visited <= 13, "{visited} cells");
     assert!(samples < exhaustive * 2 / 3, "{samples} vs {exhaustive}");
     let md = std::fs::read_to_string(search.join("speed_limits.md")).expect("md");
     assert!(md.contains("## Speed-limit search") && md.contains("monotone in speed"));
