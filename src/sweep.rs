@@ -1871,39 +1871,14 @@ pub fn run_prepared(
             None,
         )?);
     }
-    let (limits_json, cell_limits) = limits.manifest_entries();
-    let mut manifest = serde_json::json!({
-        "grid": plan.name,
-        "grid_file": plan.file,
-        "grid_hash": format!("{:016x}", plan.grid_hash),
-        "engine": concat!("vbcv ", env!("CARGO_PKG_VERSION")),
-        "seed": plan.seed,
-        "cells": plan.cells.len(),
-        "samples_per_cell": plan.samples,
-        "batch": plan.batch,
-        "shard": format!("{si}/{sn}"),
-        "threads": opts.threads.unwrap_or_else(|| pool.current_num_threads()),
-        "rule": plan.rule,
-        "confidence": plan.confidence,
-        "limits": limits_json,
-        "zone_indicators": plan.zone_indicators,
-        "samples_in_file": samples.rows(),
-        "samples_run": ran,
-        "samples_resumed": resumed,
-        "samples_failed": failed,
-        "wall_time_s": wall,
-        "samples_per_second": if wall > 0.0 { ran as f64 / wall } else { 0.0 },
-        "results_hash": format!("{:016x}", samples.content_hash()),
-    });
-    if let Some(cl) = cell_limits {
-        manifest["cell_limits"] = cl;
-    }
-    manifest["convergence"] = serde_json::json!({
-        "tolerance": plan.convergence_tolerance,
-        "wall_time_s": prepared.convergence.1,
-        "probes": prepared.convergence.0.iter().map(|r| r.to_json()).collect::<Vec<_>>(),
-        "not_converged": prepared.convergence.0.iter().any(|r| !r.exceedances(plan.convergence_tolerance).is_empty()),
-    });
+    let threads = opts.threads.unwrap_or_else(|| pool.current_num_threads());
+    let mut manifest = base_manifest(plan, prepared, &limits, (si, sn), threads, &samples);
+    let m = &mut manifest;
+    m["samples_run"] = serde_json::json!(ran);
+    m["samples_resumed"] = serde_json::json!(resumed);
+    m["samples_failed"] = serde_json::json!(failed);
+    m["wall_time_s"] = serde_json::json!(wall);
+    m["samples_per_second"] = serde_json::json!(if wall > 0.0 { ran as f64 / wall } else { 0.0 });
     let files = commit_set(staging, manifest, set)?;
     let _ = std::fs::remove_dir_all(&parts_dir);
     drop(lock);
@@ -1915,6 +1890,47 @@ pub fn run_prepared(
         files,
         notes,
     })
+}
+
+/// The manifest fields every sweep writes (docs/DESIGN.md §10.5), with the
+/// counts and times left for the caller.
+pub(super) fn base_manifest(
+    plan: &SweepPlan,
+    prepared: &PreparedSweep,
+    limits: &CellLimits,
+    (si, sn): (usize, usize),
+    threads: usize,
+    samples: &Table,
+) -> serde_json::Value {
+    let (limits_json, cell_limits) = limits.manifest_entries();
+    let mut m = serde_json::json!({
+        "grid": plan.name,
+        "grid_file": plan.file,
+        "grid_hash": format!("{:016x}", plan.grid_hash),
+        "engine": concat!("vbcv ", env!("CARGO_PKG_VERSION")),
+        "seed": plan.seed,
+        "cells": plan.cells.len(),
+        "samples_per_cell": plan.samples,
+        "batch": plan.batch,
+        "shard": format!("{si}/{sn}"),
+        "threads": threads,
+        "rule": plan.rule,
+        "confidence": plan.confidence,
+        "limits": limits_json,
+        "zone_indicators": plan.zone_indicators,
+        "samples_in_file": samples.rows(),
+        "results_hash": format!("{:016x}", samples.content_hash()),
+    });
+    if let Some(cl) = cell_limits {
+        m["cell_limits"] = cl;
+    }
+    m["convergence"] = serde_json::json!({
+        "tolerance": plan.convergence_tolerance,
+        "wall_time_s": prepared.convergence.1,
+        "probes": prepared.convergence.0.iter().map(|r| r.to_json()).collect::<Vec<_>>(),
+        "not_converged": prepared.convergence.0.iter().any(|r| !r.exceedances(plan.convergence_tolerance).is_empty()),
+    });
+    m
 }
 
 /// The Parquet key-value metadata of `samples.parquet`.

@@ -435,7 +435,9 @@ pub(super) fn run(
     let mut set = vec!["samples.parquet".to_string()];
     let wall = start.elapsed().as_secs_f64();
     let (ran, resumed) = (engine.ran.into_inner(), engine.resumed.into_inner());
-    let mut manifest = base_manifest(plan, prepared, limits, (si, sn), threads, &samples);
+    let mut manifest = super::base_manifest(plan, prepared, limits, (si, sn), threads, &samples);
+    manifest["sampling"] = serde_json::json!(plan.sampling);
+    manifest["mode"] = serde_json::json!(plan.mode);
     let m = &mut manifest;
     m["samples_run"] = serde_json::json!(ran);
     m["samples_resumed"] = serde_json::json!(resumed);
@@ -491,49 +493,6 @@ pub(super) fn write_chunked(
         lo = hi;
     }
     w.finish().map_err(werr)
-}
-
-/// The manifest fields every sweep writes (docs/DESIGN.md §10.5), with the
-/// counts and times left for the caller.
-fn base_manifest(
-    plan: &SweepPlan,
-    prepared: &PreparedSweep,
-    limits: &CellLimits,
-    (si, sn): (usize, usize),
-    threads: usize,
-    samples: &Table,
-) -> serde_json::Value {
-    let (limits_json, cell_limits) = limits.manifest_entries();
-    let mut m = serde_json::json!({
-        "grid": plan.name,
-        "grid_file": plan.file,
-        "grid_hash": format!("{:016x}", plan.grid_hash),
-        "engine": concat!("vbcv ", env!("CARGO_PKG_VERSION")),
-        "seed": plan.seed,
-        "cells": plan.cells.len(),
-        "samples_per_cell": plan.samples,
-        "sampling": plan.sampling,
-        "mode": plan.mode,
-        "batch": plan.batch,
-        "shard": format!("{si}/{sn}"),
-        "threads": threads,
-        "rule": plan.rule,
-        "confidence": plan.confidence,
-        "limits": limits_json,
-        "zone_indicators": plan.zone_indicators,
-        "samples_in_file": samples.rows(),
-        "results_hash": format!("{:016x}", samples.content_hash()),
-    });
-    if let Some(cl) = cell_limits {
-        m["cell_limits"] = cl;
-    }
-    m["convergence"] = serde_json::json!({
-        "tolerance": plan.convergence_tolerance,
-        "wall_time_s": prepared.convergence.1,
-        "probes": prepared.convergence.0.iter().map(|r| r.to_json()).collect::<Vec<_>>(),
-        "not_converged": prepared.convergence.0.iter().any(|r| !r.exceedances(plan.convergence_tolerance).is_empty()),
-    });
-    m
 }
 
 /// `adaptive` in the manifest: the schedule, the rounds run, how many

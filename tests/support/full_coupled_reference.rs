@@ -41,6 +41,29 @@ use vbcv::prepare::PreparedBridge;
 use vbcv::reduction::eigen::SpdSolver;
 use vbcv::solver::coupled::TrackInput;
 
+/// The bearing deformation rows B (δ = B u) over equations, two per
+/// bearing (x, then z): the upper node minus the column top.
+pub fn bearing_rows(
+    model: &FeModel,
+    a: &vbcv::model::assembly::Assembled,
+) -> Vec<Vec<(usize, f64)>> {
+    let mut brows = Vec::new();
+    for b in &model.bearings {
+        let el = &model.elements[b.element];
+        for d in [0usize, 2] {
+            let mut row = Vec::new();
+            if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
+                row.push((e, 1.0));
+            }
+            if let Some(e) = a.dof_map.eq(el.nodes[0], d) {
+                row.push((e, -1.0));
+            }
+            brows.push(row);
+        }
+    }
+    brows
+}
+
 /// The bilinear law with a circular yield surface (docs/DESIGN.md §3.1),
 /// written again for the full-model references: radial return from the
 /// plastic deformation `up` to the deformation `d`; (force, tangent, new
@@ -555,20 +578,7 @@ impl FullCoupled<'_> {
             }
         }
         let nr = rail_eq.len();
-        let mut brows: Vec<Vec<(usize, f64)>> = Vec::new();
-        for b in &model.bearings {
-            let el = &model.elements[b.element];
-            for d in [0usize, 2] {
-                let mut row = Vec::new();
-                if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
-                    row.push((e, 1.0));
-                }
-                if let Some(e) = a.dof_map.eq(el.nodes[0], d) {
-                    row.push((e, -1.0));
-                }
-                brows.push(row);
-            }
-        }
+        let brows = bearing_rows(model, a);
         let nb2 = if self.bilinear { brows.len() } else { 0 };
         let mut h_rr = vec![0.0; nr * nr];
         let mut col = vec![0.0; n];

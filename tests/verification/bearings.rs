@@ -5,7 +5,7 @@
 //! act-truss against the linear solver.
 
 use crate::support::bilinear_reference::{Oscillator, Reference};
-use crate::support::full_coupled_reference::law_again;
+use crate::support::full_coupled_reference::{bearing_rows, law_again};
 use vbcv::excitation::seismic::read_at2;
 use vbcv::model::assembly::assemble;
 use vbcv::model::bearing::LrbParams;
@@ -417,20 +417,7 @@ fn full_model_newton_newmark(
     let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
     let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
     // Bearing rows B (δ = B u), 2 per bearing.
-    let mut brows: Vec<Vec<(usize, f64)>> = Vec::new();
-    for b in &model.bearings {
-        let el = &model.elements[b.element];
-        for d in [0usize, 2] {
-            let mut row = Vec::new();
-            if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
-                row.push((e, 1.0));
-            }
-            if let Some(e) = a.dof_map.eq(el.nodes[0], d) {
-                row.push((e, -1.0));
-            }
-            brows.push(row);
-        }
-    }
+    let brows = bearing_rows(model, a);
     let nb2 = brows.len();
     let x: Vec<Vec<f64>> = brows
         .iter()
