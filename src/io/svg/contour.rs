@@ -444,13 +444,7 @@ impl ContourPlot {
         } else {
             16.0 + title_font
         } + key_h;
-        let bottom = 10.0
-            + FONT_TICK
-            + if self.x_label.is_empty() {
-                4.0
-            } else {
-                FONT_LABEL + 10.0
-            };
+        let bottom = bottom_margin(&self.x_label);
         let ph = h - top - bottom;
         if ph < 30.0 {
             return Err(PlotError::InvalidSize(format!(

@@ -98,6 +98,17 @@ impl std::error::Error for PlotError {}
 const FONT_TICK: f64 = 11.0;
 /// Axis-label font size (px).
 const FONT_LABEL: f64 = 12.0;
+
+/// The space below a plot area (px): the tick labels, and the axis label
+/// when there is one. Shared by the line and contour plots.
+fn bottom_margin(x_label: &str) -> f64 {
+    10.0 + FONT_TICK
+        + if x_label.is_empty() {
+            4.0
+        } else {
+            FONT_LABEL + 10.0
+        }
+}
 /// Title font size (px).
 const FONT_TITLE: f64 = 14.0;
 /// Average glyph advance of a sans-serif font, in em (slightly generous).
