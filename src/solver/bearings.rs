@@ -27,6 +27,7 @@ use crate::model::fe::{ElementKind, FeModel};
 use crate::reduction::eigen::SpdSolver;
 use crate::reduction::modal::ModalBasis;
 
+use super::kernels::dot;
 use super::newmark::Newmark;
 
 /// Convergence tolerance of the bearing iteration: every component of the
@@ -315,7 +316,7 @@ impl SupportStepper {
         let (k, nb2) = (sm.k, 2 * sm.laws.len());
         for o in 0..sm.n_obs {
             let po = &sm.phi[o * k..(o + 1) * k];
-            let mut u: f64 = (0..k).map(|s| po[s] * q[s]).sum();
+            let mut u = dot(po, &q[..k]);
             if let Some(rg) = &sm.resid_gen {
                 let row = &rg[o * sm.n_gen..(o + 1) * sm.n_gen];
                 for (c, gr) in grow.iter().enumerate() {

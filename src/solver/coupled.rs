@@ -30,6 +30,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::kernels::{axpy, dot};
+
 use super::newmark::Newmark;
 use crate::model::assembly::{Assembled, sparse_mul};
 use crate::model::fe::{FeModel, RailSide};
@@ -48,8 +50,9 @@ pub struct BridgeModal {
     /// Diagonal modal damping c_s = 2ξ_sω_s + (ΦᵀC_bΦ)_ss (1/s).
     pub damping: Vec<f64>,
     /// Off-diagonal part of ΦᵀC_bΦ (bearing dashpots), applied explicitly
-    /// with the predicted velocities; None when negligible.
-    pub off_diagonal: Option<DMatrix<f64>>,
+    /// with the predicted velocities, in low-rank form; None when
+    /// negligible.
+    pub off_diagonal: Option<BearingDamping>,
     /// Modal participation Γ = Φᵀ M r of a rigid vertical (0) and lateral
     /// (1) translation: the modal loads of uniform support excitation.
     pub participation: [Vec<f64>; 2],
@@ -94,6 +97,69 @@ pub struct BridgeModal {
     /// docs/DESIGN.md §6), or up to `[case.solver]
     /// deck_acceleration_band_hz` ([`BridgeModal::with_acceleration_band`]).
     pub acceleration_modes: usize,
+}
+
+/// The bearing dashpots' modal damping ΦᵀC_bΦ without its diagonal (the
+/// diagonal is implicit, in [`BridgeModal::damping`]), in the low-rank
+/// form U Λ Uᵀ − diag: C_b has rank at most the number of bearing dashpot
+/// directions, so its modal image does too, and the explicit coupling
+/// costs 2rk + k per step instead of k². Λ may be negative: a bilinear
+/// bearing's dashpot −β K_u cancels its share of the Rayleigh damping
+/// (docs/DESIGN.md §3.1).
+#[derive(Clone, Debug)]
+pub struct BearingDamping {
+    /// U (k × r, column j contiguous): the eigenvectors of ΦᵀC_bΦ whose
+    /// eigenvalues exceed 10⁻¹² of the largest in magnitude.
+    u: Vec<f64>,
+    /// Λ: those eigenvalues (1/s).
+    lambda: Vec<f64>,
+    k: usize,
+    /// The diagonal of U Λ Uᵀ, which the explicit part leaves out.
+    diag: Vec<f64>,
+}
+
+impl BearingDamping {
+    /// From the dense ΦᵀC_bΦ (k × k, symmetric).
+    fn from_modal(full: DMatrix<f64>) -> Self {
+        let k = full.nrows();
+        let eig = nalgebra::SymmetricEigen::new(full);
+        let top = eig.eigenvalues.iter().fold(0.0f64, |m, &l| m.max(l.abs()));
+        let (mut u, mut lambda) = (Vec::new(), Vec::new());
+        for (j, &l) in eig.eigenvalues.iter().enumerate() {
+            if l.abs() > 1e-12 * top {
+                u.extend(eig.eigenvectors.column(j).iter());
+                lambda.push(l);
+            }
+        }
+        let diag = (0..k)
+            .map(|s| {
+                (0..lambda.len())
+                    .map(|j| lambda[j] * u[j * k + s] * u[j * k + s])
+                    .sum()
+            })
+            .collect();
+        Self { u, lambda, k, diag }
+    }
+
+    /// The rank r kept.
+    pub fn rank(&self) -> usize {
+        self.lambda.len()
+    }
+
+    /// b −= (U Λ Uᵀ − diag) v, with `z` (length r) as scratch.
+    #[inline(always)]
+    fn subtract_from(&self, b: &mut [f64], v: &[f64], z: &mut [f64]) {
+        let k = self.k;
+        for (j, zj) in z.iter_mut().enumerate() {
+            *zj = self.lambda[j] * dot(&self.u[j * k..(j + 1) * k], v);
+        }
+        for s in 0..k {
+            b[s] += self.diag[s] * v[s];
+        }
+        for (j, &zj) in z.iter().enumerate() {
+            axpy(b, -zj, &self.u[j * k..(j + 1) * k]);
+        }
+    }
 }
 
 /// The frequency band (Hz) of the deck accelerations by EN 1990
@@ -771,9 +837,8 @@ pub fn bridge_modal(
         }
         for s in 0..k {
             damping[s] += cphi[(s, s)];
-            cphi[(s, s)] = 0.0;
         }
-        off_diagonal = Some(cphi);
+        off_diagonal = Some(BearingDamping::from_modal(cphi));
     }
     // Participation Γ = Φᵀ M r.
     let mut participation = [vec![0.0; k], vec![0.0; k]];
@@ -1261,34 +1326,6 @@ fn gemv_add(y: &mut [f64], alpha: f64, a: &DMatrix<f64>, x: &[f64]) {
     }
 }
 
-/// y += α·x.
-#[inline(always)]
-fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
-    for (yi, &xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-/// x·y, in four independent partial sums so that it vectorises.
-#[inline(always)]
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len().min(y.len());
-    let (x, y) = (&x[..n], &y[..n]);
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (a, b) in xc.zip(yc) {
-        for l in 0..4 {
-            acc[l] += a[l] * b[l];
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (a, b) in xr.iter().zip(yr) {
-        s += a * b;
-    }
-    s
-}
-
 /// wᵢᵀ H wⱼ for two sparse rows over generalised coordinates and a dense
 /// row-major H of order n. Rows of four (a wheelset coordinate on one
 /// rail element) are summed as trees, so that the sixteen products do not
@@ -1555,6 +1592,8 @@ pub struct CoupledStepper {
     fa: Vec<f64>,
     qn: Vec<f64>,
     qd_pred: Vec<f64>,
+    /// Scratch of the bearing dashpots' low-rank product (rank r).
+    off_scratch: Vec<f64>,
     r: Vec<f64>,
     r_dot: Vec<f64>,
     r_acc: Vec<f64>,
@@ -1831,6 +1870,13 @@ impl CoupledStepper {
             fa: vec![0.0; k],
             qn: vec![0.0; k],
             qd_pred: vec![0.0; k],
+            off_scratch: vec![
+                0.0;
+                p.bridge
+                    .off_diagonal
+                    .as_ref()
+                    .map_or(0, BearingDamping::rank)
+            ],
             r: vec![0.0; m],
             r_dot: vec![0.0; m],
             r_acc: vec![0.0; m],
@@ -2707,7 +2753,7 @@ impl CoupledStepper {
             if let Some(off) = &p.bridge.off_diagonal {
                 // Bearing dashpots' modal coupling, with the predicted
                 // velocities.
-                gemv_add(&mut self.b, -1.0, off, &self.qd_pred);
+                off.subtract_from(&mut self.b, &self.qd_pred, &mut self.off_scratch);
             }
         }
         // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
@@ -3118,6 +3164,87 @@ mod tests {
         let setup = crate::run::setup_run(&case, &bridge, crate::run::RunOptions::default())
             .expect("setup");
         (bridge, setup)
+    }
+
+    /// The bearing dashpots' low-rank coupling equals ΦᵀC_bΦ applied
+    /// directly through the sparse dashpot matrix (without its diagonal),
+    /// for random velocities on the act-truss on LRB with modes to 40 Hz;
+    /// its rank is at most three per bearing.
+    #[test]
+    fn bearing_damping_low_rank_equals_the_dashpot_matrix() {
+        use crate::model::assembly::sparse_mul;
+        use crate::reduction::modal::{ModeRequest, modal_analysis};
+        use rand::{RngExt, SeedableRng};
+        // Bilinear bearings' dashpots −β K_u are negative, the
+        // equivalent-linear ones positive.
+        use crate::model::bearing::LrbModel;
+        for (model, sign) in [
+            (LrbModel::Bilinear, -1.0),
+            (LrbModel::EquivalentLinear, 1.0),
+        ] {
+            let file = format!("act_truss_lrb.toml, {model:?}");
+            let path =
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/act_truss_lrb.toml");
+            let mut case = crate::input::load_case(&path).expect("LRB case");
+            if let crate::input::BridgeSpec::ActTruss(p) = &mut case.bridge {
+                p.lrb.model = model;
+            }
+            let bridge = crate::prepare::prepare_bridge(&case.bridge).expect("bridge");
+            let basis = modal_analysis(
+                &bridge.model,
+                &bridge.assembled,
+                ModeRequest::MaxFrequency(40.0),
+            )
+            .expect("modes");
+            let modal =
+                bridge_modal(&bridge.model, &bridge.assembled, &basis, false).expect("modal");
+            let off = modal.off_diagonal.as_ref().expect("bearing dashpots");
+            let k = basis.len();
+            assert!(off.rank() >= 1 && off.rank() <= 3 * bridge.model.bearings.len());
+            assert!(
+                off.lambda.iter().all(|&l| l * sign > 0.0),
+                "{file}: {:?}",
+                off.lambda
+            );
+            let n = bridge.assembled.dof_map.len();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let mut worst = 0.0f64;
+            for _ in 0..5 {
+                let v: Vec<f64> = (0..k).map(|_| rng.random::<f64>() - 0.5).collect();
+                // Direct: Φᵀ C_b Φ v, minus its diagonal's share.
+                let mut u = vec![0.0; n];
+                for (s, &vs) in v.iter().enumerate() {
+                    for r in 0..n {
+                        u[r] += basis.shapes[(r, s)] * vs;
+                    }
+                }
+                let mut cu = vec![0.0; n];
+                sparse_mul(&bridge.assembled.link_damping, &u, &mut cu);
+                let direct: Vec<f64> = (0..k)
+                    .map(|i| {
+                        let full: f64 = (0..n).map(|r| basis.shapes[(r, i)] * cu[r]).sum();
+                        let mut ei = vec![0.0; n];
+                        let col: Vec<f64> = (0..n).map(|r| basis.shapes[(r, i)]).collect();
+                        sparse_mul(&bridge.assembled.link_damping, &col, &mut ei);
+                        let cii: f64 = (0..n).map(|r| col[r] * ei[r]).sum();
+                        full - cii * v[i]
+                    })
+                    .collect();
+                let mut b = vec![0.0; k];
+                let mut z = vec![0.0; off.rank()];
+                off.subtract_from(&mut b, &v, &mut z);
+                let scale = direct.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                for i in 0..k {
+                    worst = worst.max((b[i] + direct[i]).abs() / scale);
+                }
+            }
+            eprintln!("{file}: rank {}, worst {worst:.2e}", off.rank());
+            // Measured 2e-15 (round-off of the eigen-decomposition).
+            assert!(
+                worst < 1e-12,
+                "{file}: low-rank coupling differs by {worst:.2e}"
+            );
+        }
     }
 
     /// The templated rows equal the general path's (interpolation over

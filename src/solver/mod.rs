@@ -4,5 +4,6 @@
 pub mod bearings;
 pub mod coupled;
 pub mod flange;
+pub(crate) mod kernels;
 pub mod loads;
 pub mod newmark;
