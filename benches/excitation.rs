@@ -13,10 +13,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 
-use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::excitation::wind::{WindSpectrum, simulate_wind_field};
 use vbcv::input::load_case;
+use vbcv::sample::{ExcitationGeometry, draw_excitations};
 
 fn bench_excitation(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/all_excitations.toml");

@@ -92,45 +92,18 @@ pub enum VbcvError {
     /// The output folder is being written by another vbcv process (its
     /// lock file names the holder). Exit code 3: the output cannot be
     /// written now; nothing in the folder was touched.
-    #[error("{}: the folder is in use by another vbcv process ({holder}); wait for it to finish, or, if it is gone, remove {}", dir.display(), dir.join(crate::io::folder::LOCK_NAME).display())]
+    #[error("{}: the folder is in use by another vbcv process ({holder}); wait for it to finish, or, if it is gone, remove {}", dir.display(), lock.display())]
     Locked {
         /// The output folder.
         dir: PathBuf,
+        /// The lock file in it (named by the io layer's folder lock).
+        lock: PathBuf,
         /// Who holds the lock (pid, host, start time), as recorded.
         holder: String,
     },
     /// An internal invariant failed: a bug in vbcv. Exit code 1.
     #[error("internal error: {0}")]
     Internal(String),
-}
-
-impl VbcvError {
-    /// An output-writing error of the table layer, as a typed error
-    /// (plain I/O stays [`VbcvError::Io`]).
-    pub fn from_write(path: &std::path::Path, e: crate::io::table::TableError) -> Self {
-        match e {
-            crate::io::table::TableError::Io { path, source } => VbcvError::Io { path, source },
-            other => VbcvError::Write {
-                path: path.to_path_buf(),
-                detail: other.to_string(),
-            },
-        }
-    }
-
-    /// An input-reading error of the table layer: a missing or unreadable
-    /// file is [`VbcvError::Input`], a corrupt one [`VbcvError::BadFile`].
-    pub fn from_read(path: &std::path::Path, e: crate::io::table::TableError) -> Self {
-        match e {
-            crate::io::table::TableError::Io { source, .. } => VbcvError::Input {
-                path: path.to_path_buf(),
-                source,
-            },
-            other => VbcvError::BadFile {
-                path: path.to_path_buf(),
-                detail: other.to_string(),
-            },
-        }
-    }
 }
 
 /// Short alias for results of the library.

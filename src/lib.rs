@@ -41,6 +41,7 @@ pub mod excitation;
 pub mod hash;
 pub mod input;
 pub mod io;
+pub mod loads;
 pub mod model;
 pub mod paper_report;
 pub mod prepare;
@@ -49,6 +50,7 @@ pub mod reliability;
 pub mod response;
 pub mod run;
 pub mod safety;
+pub mod sample;
 /// Scale-model cases by dynamic similitude (paper §4.1, Table 2).
 pub mod similitude;
 pub mod solver;

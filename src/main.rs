@@ -451,7 +451,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Excitation { file, out, sample } => {
-            use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
+            use vbcv::sample::{ExcitationGeometry, draw_excitations};
             let case = load_case(&file)?;
             let g = ExcitationGeometry::from_case(&case)?;
             let s = draw_excitations(
@@ -730,7 +730,7 @@ fn static_loads(case: &Case, b: &PreparedBridge) -> (Vec<RailPointLoad>, String)
             format!("{} point load(s)", case.point_loads.len()),
         );
     }
-    let loads = vbcv::solver::loads::parked_vehicle_loads(case, &b.model, None);
+    let loads = vbcv::loads::parked_vehicle_loads(case, &b.model, None);
     let n = case.vehicles.len();
     (
         loads,

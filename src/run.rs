@@ -4,13 +4,13 @@ use std::sync::Arc;
 
 use crate::error::{Refusal, Result, VbcvError};
 use crate::input::{Case, ContactModel, ElasticContactParams, RunningDirection, VehicleModel};
+use crate::loads::{
+    BridgeWindStation, VehicleWindExposure, bridge_wind_section, bridge_wind_stations,
+};
 use crate::model::vehicle_matrices::{ElasticContact, VehicleMatrices, hertz_stiffness};
 use crate::prepare::PreparedBridge;
 use crate::reduction::modal::{ModalBasis, ModeRequest, modal_analysis};
 use crate::solver::coupled::{BridgeModal, Kinematics, PlacedVehicle, bridge_modal};
-use crate::solver::loads::{
-    BridgeWindStation, VehicleWindExposure, bridge_wind_section, bridge_wind_stations,
-};
 use crate::solver::newmark::{Newmark, period_elongation};
 
 /// Everything a run needs besides the excitations.
@@ -604,7 +604,7 @@ struct WindLoads {
 /// uniform support excitation in relative coordinates.
 pub struct RunInputs {
     /// The drawn sample (None for a case without excitations).
-    pub sample: Option<crate::excitation::sample::ExcitationSample>,
+    pub sample: Option<crate::sample::ExcitationSample>,
     wind: Option<WindLoads>,
     /// Modal state (q, q̇, q̈) of the bridge at t = 0 after the wind pre-run.
     pub initial_modal_state: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
@@ -642,7 +642,7 @@ impl RunInputs {
         key: crate::excitation::seeding::SampleKey,
         wind_cache: &crate::excitation::wind::WindSpectrumCache,
     ) -> Result<Self> {
-        use crate::excitation::sample::{ExcitationGeometry, draw_excitations_cached};
+        use crate::sample::{ExcitationGeometry, draw_excitations_cached};
         if case.track.is_none()
             && case.wind.is_none()
             && case.seismic.is_none()

@@ -43,7 +43,7 @@
 //!   of the spatial frequency, so a profile with wavelengths and amplitudes
 //!   ×c_l is a different spectrum, not an input of the model;
 //! * turbulent wind (`case.wind`): the wind points are placed at a fixed
-//!   spacing ([`crate::excitation::sample::WIND_POINT_SPACING`]) and the
+//!   spacing ([`crate::sample::WIND_POINT_SPACING`]) and the
 //!   log law refers to a fixed 10 m height, so the scaled case would draw a
 //!   different random field, not the prototype's one scaled;
 //! * prescribed wheel motions: hunting (`case.hunting.enabled = true` with
@@ -596,7 +596,7 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
             w.mean_speed.to_string(),
             format!(
                 "turbulent wind cannot be scaled exactly: the wind points are spaced at a fixed {} m and the log law refers to a fixed 10 m height, so the model would draw a different random field, not the prototype's scaled by c_v; remove [case.wind] to scale the case",
-                crate::excitation::sample::WIND_POINT_SPACING
+                crate::sample::WIND_POINT_SPACING
             ),
         ));
     }

@@ -899,7 +899,7 @@ fn extra_values(e: &crate::response::Envelope) -> [f64; 2] {
 struct Row {
     cell: u64,
     sample: u64,
-    /// The ground motion's name ([`crate::excitation::sample::record_label`]).
+    /// The ground motion's name ([`crate::sample::record_label`]).
     record: String,
     status: String,
     reason: String,
@@ -1001,7 +1001,7 @@ fn run_sample(
     };
     let (bridge, basis, modal) = structure;
     let nan = [f64::NAN; N_INDICATORS];
-    let record = crate::excitation::sample::record_label(&cell.case, &key);
+    let record = crate::sample::record_label(&cell.case, &key);
     let result = (|| -> Result<crate::run::RunResult> {
         let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
         let inputs = RunInputs::draw_cached(&cell.case, bridge, &setup, key, wind)?;
@@ -1168,7 +1168,7 @@ fn check_records(
         if entry == crate::input::SYNTHETIC || !seen.insert((entry.clone(), s.pga_g.to_bits())) {
             continue;
         }
-        crate::excitation::sample::read_record(Path::new(entry))
+        crate::sample::read_record(Path::new(entry))
             .and_then(|m| m.scaled_to_pga(s.pga_g))
             .map_err(|e| VbcvError::Invalid {
                 file: plan.file.clone(),
@@ -1188,7 +1188,7 @@ fn check_records(
 /// cell's run checked, so that no input is refused after the first sample
 /// (a refusal in any cell is the same as in cell 0). Nothing is written.
 pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
-    use crate::excitation::sample::ExcitationGeometry;
+    use crate::sample::ExcitationGeometry;
     let t0 = std::time::Instant::now();
     let mut structures: BTreeMap<String, Structure> = BTreeMap::new();
     let mut warnings: BTreeMap<String, Vec<u64>> = BTreeMap::new();

@@ -4,7 +4,6 @@
 
 pub mod hunting;
 pub mod psd;
-pub mod sample;
 pub mod seeding;
 pub mod seismic;
 pub mod track;

@@ -30,7 +30,6 @@ use std::path::{Path, PathBuf};
 use crate::error::VbcvError;
 use crate::excitation::hunting::{HuntingDraw, acting_draw};
 use crate::excitation::psd::{Spectrum, welch, welch_cross};
-use crate::excitation::sample::{ExcitationGeometry, ExcitationSample, ScaledGroundMotion};
 use crate::excitation::seeding::SampleKey;
 use crate::excitation::seismic::G;
 use crate::excitation::track::{CHINA_60KG_SEAMLESS, RailProfile, RailProfiles};
@@ -40,6 +39,7 @@ use crate::excitation::wind::{
 use crate::input::{Case, IrregularityKind, OnsetRule, SeismicDirection, SeismicOnset};
 use crate::io::svg::{Figure, LinePlot, LineStyle, ReferenceLine, Series};
 use crate::io::table::{self, ColumnData, Table, TableError};
+use crate::sample::{ExcitationGeometry, ExcitationSample, ScaledGroundMotion};
 
 /// The construction tolerance of the track irregularity drawn in
 /// `irregularity.svg`, mm (paper §3.1: "within ± 4 mm").

@@ -241,6 +241,7 @@ impl FolderLock {
             let Some(h) = holder.filter(|h| h.alive() == Some(false)) else {
                 return Err(VbcvError::Locked {
                     dir: dir.to_path_buf(),
+                    lock: dir.join(LOCK_NAME),
                     holder: Holder::parse(&old)
                         .map(|h| h.describe())
                         .unwrap_or_else(|| format!("unreadable lock record {old:?}")),
@@ -270,6 +271,7 @@ impl FolderLock {
         }
         Err(VbcvError::Locked {
             dir: dir.to_path_buf(),
+            lock: dir.join(LOCK_NAME),
             holder: "another process keeps taking the lock".into(),
         })
     }

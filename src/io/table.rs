@@ -8,6 +8,7 @@
 //! Parquet files are written with Snappy compression, statistics enabled, dictionary
 //! encoding disabled for `F64` columns, and non-nullable columns (tables hold no nulls).
 
+use crate::error::VbcvError;
 use crate::hash::Fnv1a;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -383,6 +384,37 @@ pub enum TableError {
         /// Why it is invalid.
         detail: String,
     },
+}
+
+// The conversions live here, not in `error`, so that the error layer
+// does not import the io layer above it (docs/DESIGN.md §9).
+impl VbcvError {
+    /// An output-writing error of the table layer, as a typed error
+    /// (plain I/O stays [`VbcvError::Io`]).
+    pub fn from_write(path: &std::path::Path, e: TableError) -> Self {
+        match e {
+            TableError::Io { path, source } => VbcvError::Io { path, source },
+            other => VbcvError::Write {
+                path: path.to_path_buf(),
+                detail: other.to_string(),
+            },
+        }
+    }
+
+    /// An input-reading error of the table layer: a missing or unreadable
+    /// file is [`VbcvError::Input`], a corrupt one [`VbcvError::BadFile`].
+    pub fn from_read(path: &std::path::Path, e: TableError) -> Self {
+        match e {
+            TableError::Io { source, .. } => VbcvError::Input {
+                path: path.to_path_buf(),
+                source,
+            },
+            other => VbcvError::BadFile {
+                path: path.to_path_buf(),
+                detail: other.to_string(),
+            },
+        }
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> TableError + '_ {

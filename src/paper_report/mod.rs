@@ -14,7 +14,7 @@
 //! not in the sweep results: they are solved here from the library (the
 //! grid's bridge, `K u = f` with [`solve_static`], under the two vehicles
 //! parked at mid-span as axle loads plus the mean wind on truss and
-//! vehicles, [`crate::solver::loads::parked_vehicle_loads`] with
+//! vehicles, [`crate::loads::parked_vehicle_loads`] with
 //! the fluctuations set to zero). Nothing here tunes the model.
 //!
 //! Statistics: every vbcv value is a statistic over the Monte Carlo samples
@@ -30,12 +30,12 @@ use std::path::{Path, PathBuf};
 
 use crate::aggregate::{percentile, safety_zone_plots};
 use crate::error::{Result, VbcvError};
-use crate::excitation::sample::ExcitationGeometry;
 use crate::input::Case;
 use crate::io::table::{ColumnData, Table, read_parquet, write_atomic, write_csv};
+use crate::loads::parked_vehicle_loads;
 use crate::prepare::prepare_bridge;
 use crate::reduction::statics::{rail_load_vector, solve_static};
-use crate::solver::loads::parked_vehicle_loads;
+use crate::sample::ExcitationGeometry;
 use crate::sweep::{Coord, plan_sweep};
 
 // ---------------------------------------------------------------------------

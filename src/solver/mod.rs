@@ -4,5 +4,4 @@
 pub mod bearings;
 pub mod coupled;
 pub mod flange;
-pub mod loads;
 pub mod newmark;

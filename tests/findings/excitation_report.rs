@@ -1,5 +1,5 @@
 //! One Monte Carlo sample of all excitations of a case and its report
-//! (`vbcv::excitation::sample`, `vbcv::io::excitation_report`): seeding,
+//! (`vbcv::sample`, `vbcv::io::excitation_report`): seeding,
 //! PGA scaling and onset, independence of the streams, the files written and
 //! read back, and refusal of an unwritable output directory.
 
@@ -7,12 +7,12 @@ use crate::support::cli::scratch;
 use std::path::{Path, PathBuf};
 
 use vbcv::VbcvError;
-use vbcv::excitation::sample::{ExcitationGeometry, ExcitationSample, draw_excitations};
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::excitation::seismic::G;
 use vbcv::input::{Case, load_case};
 use vbcv::io::excitation_report::write_excitation_report;
 use vbcv::io::table::read_parquet;
+use vbcv::sample::{ExcitationGeometry, ExcitationSample, draw_excitations};
 
 /// The El Centro 1940 record, component 180 (peak 0.2808 g at 2.18 s).
 fn el_centro() -> PathBuf {

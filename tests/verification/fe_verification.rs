@@ -399,7 +399,7 @@ fn act_truss(support: &str) -> String {
 fn parked_vehicle_loads(case: &vbcv::input::Case, span: f64) -> Vec<RailPointLoad> {
     let b = prepare_bridge(&case.bridge).expect("builds");
     assert_eq!(b.model.span, span);
-    vbcv::solver::loads::parked_vehicle_loads(case, &b.model, None)
+    vbcv::loads::parked_vehicle_loads(case, &b.model, None)
 }
 
 #[test]

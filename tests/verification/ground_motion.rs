@@ -13,11 +13,11 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use vbcv::excitation::psd::welch;
-use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations, record_label};
 use vbcv::excitation::seeding::SampleKey;
 use vbcv::excitation::seismic::{G, SyntheticParams, clough_penzien_psd};
 use vbcv::input::case_from_str;
 use vbcv::io::table::{ColumnData, Table, read_parquet};
+use vbcv::sample::{ExcitationGeometry, draw_excitations, record_label};
 use vbcv::sweep::plan_sweep;
 
 use crate::support::cli::{scratch, vbcv};

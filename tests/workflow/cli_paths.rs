@@ -15,7 +15,7 @@ fn static_prints_the_library_deflections_in_text_and_json() {
     let j: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     let case = vbcv::input::load_case(std::path::Path::new(file)).expect("case");
     let b = vbcv::prepare::prepare_bridge(&case.bridge).expect("bridge");
-    let loads = vbcv::solver::loads::parked_vehicle_loads(&case, &b.model, None);
+    let loads = vbcv::loads::parked_vehicle_loads(&case, &b.model, None);
     let f = vbcv::reduction::statics::rail_load_vector(&b.model, &b.assembled, &loads)
         .expect("loads on the bridge");
     let r = vbcv::reduction::statics::solve_static(&b.model, &b.assembled, &f).expect("solves");
@@ -80,8 +80,8 @@ fn excitation_writes_its_files_and_the_library_draw() {
     }
     // The ground motion written is the library's draw of sample 1.
     let case = vbcv::input::load_case(std::path::Path::new(file)).expect("case");
-    let g = vbcv::excitation::sample::ExcitationGeometry::from_case(&case).expect("geometry");
-    let s = vbcv::excitation::sample::draw_excitations(
+    let g = vbcv::sample::ExcitationGeometry::from_case(&case).expect("geometry");
+    let s = vbcv::sample::draw_excitations(
         &case,
         &g,
         vbcv::excitation::seeding::SampleKey::single(case.seed, 1),

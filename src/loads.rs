@@ -240,9 +240,9 @@ pub fn parked_vehicle_loads(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::excitation::sample::ExcitationGeometry;
     use crate::input::case_from_str;
     use crate::prepare::prepare_bridge;
+    use crate::sample::ExcitationGeometry;
 
     const CASE: &str = r#"
         [case.bridge]
