@@ -3,7 +3,8 @@
 //!
 //! The flow is `samples` table → [`aggregate_cells`] → `cells` table →
 //! [`speed_limit_table`] (→ [`speed_limits_markdown`]) and
-//! [`safety_zone_plots`].
+//! [`safety_zone_maps`]. Aggregation returns data (tables, zone grids); the
+//! io layer draws and writes it (`io::zones`, docs/DESIGN.md §9).
 //!
 //! # Conventions
 //!
@@ -31,8 +32,8 @@
 //!   The reported `_exceed` columns, however, are over the ok samples only.
 //! * **Strict inequalities.** A sample exceeds a limit when its value is
 //!   `> limit`; a cell is safe when every indicator's utilisation is `< 1`
-//!   (e.g. p95 `<` limit). This matches the safe zone `z < limit` shaded by
-//!   [`ContourPlot`].
+//!   (e.g. p95 `<` limit). This matches the safe zone `z < limit` shaded on
+//!   the drawn map (`io::svg::ContourPlot`).
 
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BTreeSet};
@@ -40,22 +41,16 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::svg::ContourPlot;
-use crate::io::table::{ColumnData, ColumnKind, Table};
 use crate::reliability::{
     DEFAULT_CONFIDENCE, anderson_darling, fit_gev, fit_gumbel, quantile_ci, reliability_index,
     two_sided_z,
 };
 use crate::safety::{INDICATORS, N_INDICATORS};
+use crate::table::{ColumnData, ColumnKind, Table};
 
 /// z of the two-sided 95 % normal interval, used for the Wilson intervals of
 /// the exceedance fractions.
 pub const Z95: f64 = 1.959964;
-
-/// Width (px) of the safety-zone SVGs.
-const PLOT_WIDTH: f64 = 720.0;
-/// Height (px) of the safety-zone SVGs.
-const PLOT_HEIGHT: f64 = 520.0;
 
 /// The coordinate columns with a fixed meaning (and kind); further
 /// coordinates are the `axis_*` columns.
@@ -1268,42 +1263,75 @@ type MdCell = Box<dyn Fn(usize) -> String>;
 // Safety-zone maps
 // ---------------------------------------------------------------------------
 
-/// Safety-zone maps like the paper's Figs. 11–14 from a cells table.
+/// One safety-zone map of [`safety_zone_maps`]: the plot's data, drawn by
+/// `io::zones::safety_zone_svg`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafetyZoneMap {
+    /// File stem, e.g. `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`.
+    pub stem: String,
+    /// Plot title: the given title (or the statistic) and the group.
+    pub title: String,
+    /// Vehicle speeds (m/s), ascending: the x grid shared by all maps.
+    pub xs: Vec<f64>,
+    /// Values of the y coordinate (its unit), ascending: the shared y grid.
+    pub ys: Vec<f64>,
+    /// The statistic at `(ys[iy], xs[ix])` as `z[iy][ix]`, in its unit; NaN
+    /// where there is no cell or its statistic is not finite.
+    pub z: Vec<Vec<f64>>,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label (the coordinate and its unit).
+    pub y_label: String,
+    /// Colour-bar label (the statistic and its unit).
+    pub colorbar_label: String,
+    /// The limit (unit of the statistic), drawn as the thick contour; the
+    /// side `z < limit` is the safe zone.
+    pub limit: f64,
+    /// Legend text of the limit contour.
+    pub limit_label: String,
+}
+
+impl SafetyZoneMap {
+    /// Whether any grid point holds a finite value (a map without one is
+    /// drawn as a note, not a plot).
+    pub fn has_data(&self) -> bool {
+        self.z.iter().flatten().any(|v| v.is_finite())
+    }
+}
+
+/// Safety-zone maps like the paper's Figs. 11–14 from a cells table, as
+/// data; `io::zones::safety_zone_plots` draws them as SVG.
 ///
 /// `statistic` names an F64 column of `cells` (e.g.
-/// `"bridge_lat_acc_mps2_p95"`, in the indicator's unit), drawn as filled
-/// contours over vehicle speed `speed_mps` (x, m/s) × `y_axis` (an F64
-/// coordinate column: `"wind_mps"`, mean wind Ū(10) in m/s, or `"pga_g"`, in
-/// g, or an F64 `axis_*`). `limit` (same unit as the statistic) is drawn as a
-/// thick contour and the side `statistic < limit` is shaded as the safe
-/// zone; note that this is the zone of this one statistic, not the combined
-/// verdict of the `safe` column (plot `governing_utilisation` with limit 1
-/// for that).
+/// `"bridge_lat_acc_mps2_p95"`, in the indicator's unit), mapped over
+/// vehicle speed `speed_mps` (x, m/s) × `y_axis` (an F64 coordinate column:
+/// `"wind_mps"`, mean wind Ū(10) in m/s, or `"pga_g"`, in g, or an F64
+/// `axis_*`). `limit` (same unit as the statistic) bounds the safe zone
+/// `statistic < limit`; note that this is the zone of this one statistic,
+/// not the combined verdict of the `safe` column (map
+/// `governing_utilisation` with limit 1 for that).
 ///
-/// One plot per combination of the remaining coordinates (typically
+/// One map per combination of the remaining coordinates (typically
 /// `support` × `running`). The x and y grids are the union of the values in
-/// the whole table, so all plots share their axes; a grid point without a
-/// cell, or whose statistic is not finite (e.g. every sample failed), is a
-/// NaN cell drawn grey ("no data").
+/// the whole table, so all maps share their axes; a grid point without a
+/// cell, or whose statistic is not finite (e.g. every sample failed), is
+/// NaN ("no data").
 ///
-/// Returns `(file_stem, svg)` pairs in group order, the stem being
+/// Maps come in group order, the stem being
 /// `zone_<statistic>_<y>_<support>_<running>` (`<y>` = `wind`, `pga` or the
 /// axis key) plus `<coordinate>-<value>` for any other coordinate that varies
 /// in the table, reduced to `[A-Za-z0-9._-]`, e.g.
-/// `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`. The plot title is
+/// `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`. The title is
 /// `title` (or a description of the statistic when empty) followed by the
 /// group. Errors: missing or mistyped columns, a non-finite `limit` or
-/// coordinate, or two cells at the same grid point of one plot. A plot that
-/// cannot be drawn (every cell of the slice failed, fewer than two speeds
-/// or `y_axis` values) is an SVG holding the title and a note saying why:
-/// a plot never fails a sweep.
-pub fn safety_zone_plots(
+/// coordinate, or two cells at the same grid point of one map.
+pub fn safety_zone_maps(
     cells: &Table,
     statistic: &str,
     y_axis: &str,
     limit: f64,
     title: &str,
-) -> Result<Vec<(String, String)>, AggregateError> {
+) -> Result<Vec<SafetyZoneMap>, AggregateError> {
     cells.validate().map_err(table_err)?;
     if !limit.is_finite() {
         return Err(AggregateError::BadValue {
@@ -1381,30 +1409,12 @@ pub fn safety_zone_plots(
             filled[iy][ix] = true;
             grid[iy][ix] = if z[r].is_finite() { z[r] } else { f64::NAN };
         }
-        let mut stem = format!("zone_{statistic}_{y_short}");
-        let mut group_desc = Vec::new();
-        for ((name, v), &shown) in group_cols.iter().zip(&key).zip(&in_name) {
-            if !shown {
-                continue;
-            }
-            let raw = display_raw(v);
-            if name == "support" || name == "running" {
-                let _ = write!(stem, "_{raw}");
-            } else {
-                let short = name.strip_prefix("axis_").unwrap_or(name);
-                let _ = write!(stem, "_{short}-{raw}");
-            }
-            group_desc.push(match name.as_str() {
-                "support" => match raw.as_str() {
-                    "rigid" => "rigid supports".to_string(),
-                    "lrb" => "LRB supports".to_string(),
-                    s => format!("{s} supports"),
-                },
-                "running" => format!("{raw} running"),
-                _ => format!("{} {}", coord_label(name), display_value(name, v)),
-            });
-        }
-        let stem = sanitize(&stem);
+        let (stem, group_desc) = zone_group_name(
+            &format!("zone_{statistic}_{y_short}"),
+            &group_cols,
+            &key,
+            &in_name,
+        );
         let base = if title.trim().is_empty() {
             stat_desc.clone()
         } else {
@@ -1415,81 +1425,64 @@ pub fn safety_zone_plots(
         } else {
             format!("{base} — {}", group_desc.join(", "))
         };
-        let mut plot = ContourPlot::new(xs.clone(), ys.clone(), grid);
-        plot.title = full_title;
-        plot.x_label = "vehicle speed v (m/s)".into();
-        plot.y_label = coord_header(y_axis);
-        plot.colorbar_label = if unit.is_empty() {
-            stat_desc.clone()
-        } else {
-            format!("{stat_desc} ({unit})")
-        };
-        plot.limit = Some(limit);
-        plot.limit_label = format!("limit {}{unit_sfx}", fmt_num(limit));
-        plot.show_points = true;
-        // A plot never fails a sweep: a slice where every cell failed (or
-        // that cannot be drawn for another reason) becomes a note.
-        let svg = if !plot.z.iter().flatten().any(|v| v.is_finite()) {
-            note_svg(
-                &plot.title,
-                "no data: every cell of this slice failed (diverged or errored), \
-                 so there is no statistic to draw; see samples.parquet (status, reason)",
-            )
-        } else {
-            match plot.to_svg(PLOT_WIDTH, PLOT_HEIGHT) {
-                Ok(svg) => svg,
-                Err(e) => note_svg(&plot.title, &format!("the plot could not be drawn: {e}")),
-            }
-        };
-        out.push((stem, svg));
+        out.push(SafetyZoneMap {
+            stem,
+            title: full_title,
+            xs: xs.clone(),
+            ys: ys.clone(),
+            z: grid,
+            x_label: "vehicle speed v (m/s)".into(),
+            y_label: coord_header(y_axis),
+            colorbar_label: if unit.is_empty() {
+                stat_desc.clone()
+            } else {
+                format!("{stat_desc} ({unit})")
+            },
+            limit,
+            limit_label: format!("limit {}{unit_sfx}", fmt_num(limit)),
+        });
     }
     Ok(out)
+}
+
+/// The file stem (`prefix` + the shown group values, sanitised) and the
+/// title fragments ("rigid supports", "double running", …) of one group of
+/// [`safety_zone_maps`].
+fn zone_group_name(
+    prefix: &str,
+    group_cols: &[String],
+    key: &[Value],
+    in_name: &[bool],
+) -> (String, Vec<String>) {
+    let mut stem = prefix.to_string();
+    let mut group_desc = Vec::new();
+    for ((name, v), &shown) in group_cols.iter().zip(key).zip(in_name) {
+        if !shown {
+            continue;
+        }
+        let raw = display_raw(v);
+        if name == "support" || name == "running" {
+            let _ = write!(stem, "_{raw}");
+        } else {
+            let short = name.strip_prefix("axis_").unwrap_or(name);
+            let _ = write!(stem, "_{short}-{raw}");
+        }
+        group_desc.push(match name.as_str() {
+            "support" => match raw.as_str() {
+                "rigid" => "rigid supports".to_string(),
+                "lrb" => "LRB supports".to_string(),
+                s => format!("{s} supports"),
+            },
+            "running" => format!("{raw} running"),
+            _ => format!("{} {}", coord_label(name), display_value(name, v)),
+        });
+    }
+    (sanitize(&stem), group_desc)
 }
 
 // ---------------------------------------------------------------------------
 // Helpers: columns, values, grouping, labels
 // ---------------------------------------------------------------------------
-
-/// A plot-sized SVG holding only a title and a note, in place of a plot
-/// that cannot be drawn.
-fn note_svg(title: &str, note: &str) -> String {
-    let esc = |s: &str| {
-        s.replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-            .replace('"', "&quot;")
-    };
-    // Wrap the note at about 80 characters.
-    let mut lines: Vec<String> = vec![String::new()];
-    for word in note.split_whitespace() {
-        let last = lines.last_mut().expect("one line");
-        if !last.is_empty() && last.len() + word.len() > 80 {
-            lines.push(word.to_string());
-        } else {
-            if !last.is_empty() {
-                last.push(' ');
-            }
-            last.push_str(word);
-        }
-    }
-    let mut svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLOT_WIDTH}\" height=\"{PLOT_HEIGHT}\" viewBox=\"0 0 {PLOT_WIDTH} {PLOT_HEIGHT}\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"30\" font-family=\"sans-serif\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n",
-        PLOT_WIDTH / 2.0,
-        esc(title)
-    );
-    for (i, l) in lines.iter().enumerate() {
-        let _ = writeln!(
-            svg,
-            "<text x=\"40\" y=\"{}\" font-family=\"sans-serif\" font-size=\"13\" fill=\"#555\">{}</text>",
-            PLOT_HEIGHT / 2.0 + 18.0 * i as f64,
-            esc(l)
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
-}
 
 /// One value of a coordinate column, totally ordered (floats by
 /// `total_cmp`, −0 folded into +0) so that it can key a map.
@@ -1569,7 +1562,7 @@ fn take(col: &ColumnData, idx: &[usize]) -> ColumnData {
     }
 }
 
-fn table_err(e: crate::io::table::TableError) -> AggregateError {
+fn table_err(e: crate::table::TableError) -> AggregateError {
     AggregateError::BadValue {
         column: "<table>".into(),
         detail: e.to_string(),
@@ -2679,9 +2672,9 @@ mod tests {
     }
 
     #[test]
-    fn zone_plots_per_support_with_missing_point() {
+    fn zone_maps_per_support_with_missing_point() {
         let cells = aggregate_cells(&samples(), &limits(), SafetyRule::P95BelowLimit).unwrap();
-        let plots = safety_zone_plots(
+        let maps = safety_zone_maps(
             &cells,
             "bridge_lat_acc_mps2_p95",
             "wind_mps",
@@ -2689,7 +2682,7 @@ mod tests {
             "Fig. 11",
         )
         .unwrap();
-        let stems: Vec<&str> = plots.iter().map(|(s, _)| s.as_str()).collect();
+        let stems: Vec<&str> = maps.iter().map(|m| m.stem.as_str()).collect();
         assert_eq!(
             stems,
             [
@@ -2697,44 +2690,43 @@ mod tests {
                 "zone_bridge_lat_acc_mps2_p95_wind_rigid_double"
             ]
         );
-        for (stem, svg) in &plots {
-            assert!(svg.starts_with("<svg"), "{stem}");
-            assert!(svg.trim_end().ends_with("</svg>"), "{stem}");
-            assert_eq!(svg.matches("<svg").count(), 1);
-            assert!(svg.contains("limit 1.4 m/s²"), "{stem}");
-            assert!(svg.contains("safe zone"), "{stem}");
-            assert!(svg.contains("vehicle speed v (m/s)"));
-            assert!(svg.contains("Fig. 11"));
-            assert!(!svg.contains("NaN") && !svg.contains("inf"), "{stem}");
-            assert!(!svg.contains("no data"), "complete grid: {stem}");
+        for m in &maps {
+            assert_eq!(m.limit, 1.4);
+            assert_eq!(m.limit_label, "limit 1.4 m/s²", "{}", m.stem);
+            assert_eq!(m.x_label, "vehicle speed v (m/s)");
+            assert!(m.title.starts_with("Fig. 11 — "), "{}", m.title);
+            assert_eq!(m.z.len(), m.ys.len());
+            assert!(m.z.iter().all(|row| row.len() == m.xs.len()));
+            assert!(
+                m.z.iter().flatten().all(|v| v.is_finite()),
+                "complete grid: {}",
+                m.stem
+            );
         }
-        assert!(plots[0].1.contains("LRB supports"));
-        // The rigid map crosses the limit (a₃ from 0.6 to 1.3), so the limit
-        // contour is drawn.
-        assert!(plots[1].1.contains(r#"class="limit""#));
+        assert!(maps[0].title.contains("LRB supports"));
+        // The rigid map crosses the limit (a₃ from 0.6 to 1.3).
+        let rigid = maps[1].z.iter().flatten();
+        assert!(rigid.clone().any(|&v| v < 1.4) && rigid.clone().any(|&v| v > 1.4));
 
-        // Drop rigid / wind / 12 m/s: that grid point becomes a grey cell.
+        // Drop rigid / wind / 12 m/s: that grid point becomes NaN.
         let drop = row_of(&cells, cell_id(0, 1, 2));
         let keep: Vec<usize> = (0..cells.rows()).filter(|&r| r != drop).collect();
         let partial = cells.select_rows(&keep);
-        let plots =
-            safety_zone_plots(&partial, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
-        assert_eq!(plots.len(), 2);
-        assert!(!plots[0].1.contains("no data"), "LRB grid complete");
-        assert!(plots[1].1.contains("no data"), "rigid grid has a hole");
-        assert!(plots[1].1.contains(r#"class="missing""#));
-        assert!(plots[1].1.contains("bridge lateral acceleration, p95"));
-
-        // PGA as y: constant 0 → cannot draw a map: a note instead, never
-        // an error (a plot must not fail a sweep).
-        let notes = safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "pga_g", 1.4, "")
-            .expect("a note, not an error");
+        let maps =
+            safety_zone_maps(&partial, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
+        assert_eq!(maps.len(), 2);
         assert!(
-            notes
-                .iter()
-                .all(|(_, svg)| svg.contains("could not be drawn"))
+            maps[0].z.iter().flatten().all(|v| v.is_finite()),
+            "LRB grid complete"
         );
-        // Every cell of a slice failed: a "no data" note.
+        assert_eq!(maps[1].z.iter().flatten().filter(|v| v.is_nan()).count(), 1);
+        assert!(
+            maps[1]
+                .title
+                .starts_with("bridge lateral acceleration, p95")
+        );
+
+        // Every cell of a slice failed: maps without data (drawn as notes).
         let mut failed = cells.clone();
         if let Some(ColumnData::F64(v)) = failed
             .columns
@@ -2744,31 +2736,31 @@ mod tests {
         {
             v.iter_mut().for_each(|x| *x = f64::NAN);
         }
-        let notes = safety_zone_plots(&failed, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "")
-            .expect("notes");
-        assert_eq!(notes.len(), 2);
-        assert!(
-            notes
-                .iter()
-                .all(|(_, svg)| svg.contains("every cell of this slice failed"))
-        );
+        let maps =
+            safety_zone_maps(&failed, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
+        assert_eq!(maps.len(), 2);
+        assert!(maps.iter().all(|m| !m.has_data()));
         // Unknown statistic / axis.
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_p95", "wind_mps", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_p95", "wind_mps", 1.4, ""),
             Err(AggregateError::MissingColumn(_))
         ));
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "axis_gust", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "axis_gust", 1.4, ""),
             Err(AggregateError::MissingColumn(_))
         ));
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "speed_mps", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "speed_mps", 1.4, ""),
+            Err(AggregateError::BadValue { .. })
+        ));
+        assert!(matches!(
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "wind_mps", f64::NAN, ""),
             Err(AggregateError::BadValue { .. })
         ));
     }
 
     #[test]
-    fn zone_plots_split_by_varying_extra_coordinate() {
+    fn zone_maps_split_by_varying_extra_coordinate() {
         // Two PGA levels in the table: one plot per (support, running, PGA),
         // the PGA in the name.
         let cells = aggregate_cells(&samples(), &limits(), SafetyRule::P95BelowLimit).unwrap();
@@ -2781,9 +2773,9 @@ mod tests {
         }
         let mut both = cells.clone();
         both.append(&more).unwrap();
-        let plots =
-            safety_zone_plots(&both, "vehicle_lat_acc_mps2_max", "wind_mps", 4.903325, "").unwrap();
-        let stems: Vec<&str> = plots.iter().map(|(s, _)| s.as_str()).collect();
+        let maps =
+            safety_zone_maps(&both, "vehicle_lat_acc_mps2_max", "wind_mps", 4.903325, "").unwrap();
+        let stems: Vec<&str> = maps.iter().map(|m| m.stem.as_str()).collect();
         assert_eq!(
             stems,
             [
@@ -2793,7 +2785,7 @@ mod tests {
                 "zone_vehicle_lat_acc_mps2_max_wind_rigid_double_pga_g-0.1",
             ]
         );
-        assert!(plots[1].1.contains("PGA 0.1 g"));
+        assert!(maps[1].title.contains("PGA 0.1 g"), "{}", maps[1].title);
         // And the speed-limit table splits by PGA too.
         assert_eq!(speed_limit_table(&both).unwrap().rows(), 8);
     }

@@ -6,8 +6,37 @@
 //! elevated truss bridge, excited by track irregularity, hunting, wind and
 //! earthquakes, with the bridge on rigid supports or lead rubber bearings.
 //!
-//! The modules follow the data flow: [`input`] → [`model`] → [`reduction`]
-//! → [`excitation`] → … Each depends only on the ones before it.
+//! # Layers
+//!
+//! The modules form one declared order, lowest first. A module imports only
+//! modules listed before it (on an earlier line, or earlier on its own
+//! line), never one after it; `tests/workflow/layers.rs` reads this list and
+//! fails on any `crate::` path that points back (docs/DESIGN.md §9).
+//!
+//! 1. [`error`], [`hash`], [`table`]: the error type, the content hash and
+//!    the in-memory column tables (plain data, no file formats)
+//! 2. [`model`]: structures and vehicles as matrices
+//! 3. [`reduction`]: eigen solvers, modal reduction, statics
+//! 4. [`excitation`]: seeded streams, track, hunting, wind, earthquakes
+//! 5. [`solver`]: Newmark and the coupled stepper
+//! 6. [`response`], [`safety`]: recorders and envelopes, indicators and limits
+//! 7. [`input`]: parsing and validation into a case; it builds the parameter
+//!    types of the layers above, so it comes after them
+//! 8. [`prepare`], [`sample`], [`loads`]: the layers that need a validated
+//!    case: the assembled bridge, one sample of every excitation, the
+//!    external loads
+//! 9. [`run`]: one run of a case
+//! 10. [`convergence`], [`reliability`], [`aggregate`]: the discretisation
+//!     probe, the statistics, and per-cell aggregation returning data
+//! 11. [`io`]: writes and draws (Parquet, CSV, SVG, zone maps, run outputs)
+//! 12. [`sweep`]: plans and runs a grid, writing its parts through `io`
+//!     as it goes, then aggregates and writes the report
+//! 13. [`similitude`], [`paper_report`]: the scale-model cases and the
+//!     paper-versus-vbcv report, which run sweeps
+//!
+//! The physics flows model → reduction → excitation → solver → safety →
+//! sweep → aggregate → io, but the sweep is the driver that calls the
+//! aggregation and the writers, so in the import order it sits above both.
 //!
 //! ```
 //! use vbcv::input::case_from_str;
@@ -55,5 +84,6 @@ pub mod sample;
 pub mod similitude;
 pub mod solver;
 pub mod sweep;
+pub mod table;
 
 pub use error::{Result, VbcvError};

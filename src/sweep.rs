@@ -1658,7 +1658,7 @@ pub fn write_report(
                     &part
                 };
                 for (stem, svg) in
-                    aggregate::safety_zone_plots(table, &stat, y, lim, &title).map_err(ag)?
+                    crate::io::zones::safety_zone_plots(table, &stat, y, lim, &title).map_err(ag)?
                 {
                     let f = format!("{stem}.svg");
                     w(&f, write_atomic(&out.join(&f), svg.as_bytes()))?;

@@ -6,3 +6,4 @@ pub mod folder;
 pub mod run_output;
 pub mod svg;
 pub mod table;
+pub mod zones;

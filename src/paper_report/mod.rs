@@ -28,10 +28,11 @@ mod ground_motion;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::aggregate::{percentile, safety_zone_plots};
+use crate::aggregate::percentile;
 use crate::error::{Result, VbcvError};
 use crate::input::Case;
 use crate::io::table::{ColumnData, Table, read_parquet, write_atomic, write_csv};
+use crate::io::zones::safety_zone_plots;
 use crate::loads::parked_vehicle_loads;
 use crate::prepare::prepare_bridge;
 use crate::reduction::statics::{rail_load_vector, solve_static};

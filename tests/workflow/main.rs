@@ -11,5 +11,6 @@ mod bad_inputs;
 mod cli_errors;
 mod cli_paths;
 mod folder_faults;
+mod layers;
 mod sweep_folders;
 mod sweep_reliability;
