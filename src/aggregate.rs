@@ -568,18 +568,7 @@ pub fn aggregate_cells_at(
         groups.entry(c).or_default().push(row);
     }
 
-    let n_cells = groups.len();
-    let mut first_rows = Vec::with_capacity(n_cells);
-    let mut n_samples = Vec::with_capacity(n_cells);
-    let mut n_ok_col = Vec::with_capacity(n_cells);
-    let mut n_failed_col = Vec::with_capacity(n_cells);
-    let mut stats: Vec<Vec<f64>> = vec![Vec::with_capacity(n_cells); INDICATORS.len() * 8];
-    let mut safe = Vec::with_capacity(n_cells);
-    let mut gov_name = Vec::with_capacity(n_cells);
-    let mut gov_util = Vec::with_capacity(n_cells);
-    let mut ci: Vec<[Vec<f64>; 2]> = vec![[Vec::new(), Vec::new()]; N_INDICATORS];
-    let mut ind_verdicts: Vec<Vec<String>> = vec![Vec::new(); N_INDICATORS];
-    let mut cell_verdicts = Vec::with_capacity(n_cells);
+    let mut out = CellColumns::with_capacity(groups.len());
 
     for (&c, rows) in &groups {
         let limit_values = resolve_limits(&limits_of(c)).map_err(|e| match e {
@@ -590,48 +579,7 @@ pub fn aggregate_cells_at(
             other => other,
         })?;
         let first = rows[0];
-        for name in &coords {
-            let col = samples.column(name).expect("coordinate column exists");
-            if let Some(&r) = rows
-                .iter()
-                .find(|&&r| value_at(col, r) != value_at(col, first))
-            {
-                return Err(AggregateError::BadValue {
-                    column: name.clone(),
-                    detail: format!(
-                        "cell {c}: samples disagree on the coordinate ({} at row {first}, {} at row {r})",
-                        value_at(col, first),
-                        value_at(col, r)
-                    ),
-                });
-            }
-        }
-        if let Some(sample) = sample {
-            let mut seen = BTreeSet::new();
-            for &r in rows {
-                if !seen.insert(sample[r]) {
-                    return Err(AggregateError::BadValue {
-                        column: "sample".into(),
-                        detail: format!("cell {c}: sample {} appears twice", sample[r]),
-                    });
-                }
-            }
-        }
-        let mut ok_rows = Vec::with_capacity(rows.len());
-        for &r in rows {
-            match status[r].as_str() {
-                "ok" => ok_rows.push(r),
-                "diverged" | "error" => {}
-                other => {
-                    return Err(AggregateError::BadValue {
-                        column: "status".into(),
-                        detail: format!(
-                            "cell {c}, row {r}: status {other:?} is not \"ok\", \"diverged\" or \"error\""
-                        ),
-                    });
-                }
-            }
-        }
+        let ok_rows = cell_ok_rows(samples, &coords, sample, status, c, rows)?;
         let n_failed = rows.len() - ok_rows.len();
         let mut best: Option<(usize, f64, f64)> = None;
         let mut verdicts = Vec::with_capacity(N_INDICATORS);
@@ -643,11 +591,11 @@ pub fn aggregate_cells_at(
                 // displacements, docs/DESIGN.md §3.3): NaN statistics, not
                 // judged.
                 for k in 0..8 {
-                    stats[i * 8 + k].push(f64::NAN);
+                    out.stats[i * 8 + k].push(f64::NAN);
                 }
-                ci[i][0].push(f64::NAN);
-                ci[i][1].push(f64::NAN);
-                ind_verdicts[i].push(NOT_COMPUTED.to_string());
+                out.ci[i][0].push(f64::NAN);
+                out.ci[i][1].push(f64::NAN);
+                out.ind_verdicts[i].push(NOT_COMPUTED.to_string());
                 continue;
             }
             if let Some(pos) = ok.iter().position(|x| !x.is_finite()) {
@@ -660,9 +608,9 @@ pub fn aggregate_cells_at(
                 });
             }
             let s = indicator_stats(&mut ok, n_failed, limit_values[i], rule, level);
-            ci[i][0].push(s.rule_lo);
-            ci[i][1].push(s.rule_hi);
-            ind_verdicts[i].push(s.verdict.as_str().to_string());
+            out.ci[i][0].push(s.rule_lo);
+            out.ci[i][1].push(s.rule_hi);
+            out.ind_verdicts[i].push(s.verdict.as_str().to_string());
             verdicts.push(s.verdict);
             for (k, v) in [
                 s.mean,
@@ -677,7 +625,7 @@ pub fn aggregate_cells_at(
             .into_iter()
             .enumerate()
             {
-                stats[i * 8 + k].push(v);
+                out.stats[i * 8 + k].push(v);
             }
             let better = match best {
                 None => true,
@@ -692,51 +640,163 @@ pub fn aggregate_cells_at(
             }
         }
         let (gi, gu, _) = best.expect("there are indicators");
-        first_rows.push(first);
-        n_samples.push(rows.len() as u64);
-        n_ok_col.push(ok_rows.len() as u64);
-        n_failed_col.push(n_failed as u64);
+        out.cells.push(c);
+        out.first_rows.push(first);
+        out.n_samples.push(rows.len() as u64);
+        out.n_ok.push(ok_rows.len() as u64);
+        out.n_failed.push(n_failed as u64);
         // NaN utilisation (impossible: a cell has samples, and without ok
         // samples the utilisation is +∞) would fail this test too.
-        safe.push(gu < 1.0);
-        gov_name.push(INDICATORS[gi].to_string());
-        gov_util.push(gu);
-        cell_verdicts.push(Verdict::combine(verdicts).as_str().to_string());
+        out.safe.push(gu < 1.0);
+        out.gov_name.push(INDICATORS[gi].to_string());
+        out.gov_util.push(gu);
+        out.cell_verdicts
+            .push(Verdict::combine(verdicts).as_str().to_string());
+    }
+    out.into_table(samples, &coords, rule)
+}
+
+/// The per-cell columns of [`aggregate_cells_at`], one entry per cell in
+/// cell order; [`CellColumns::into_table`] lays them out as the cells table
+/// (docs/DESIGN.md §10.2).
+struct CellColumns {
+    cells: Vec<u64>,
+    /// A sample row of each cell, for its coordinates.
+    first_rows: Vec<usize>,
+    n_samples: Vec<u64>,
+    n_ok: Vec<u64>,
+    n_failed: Vec<u64>,
+    /// Per indicator, its 8 statistics in [`STAT_SUFFIXES`] order.
+    stats: Vec<Vec<f64>>,
+    safe: Vec<bool>,
+    gov_name: Vec<String>,
+    gov_util: Vec<f64>,
+    /// Per indicator, the rule statistic's interval (lo, hi).
+    ci: Vec<[Vec<f64>; 2]>,
+    ind_verdicts: Vec<Vec<String>>,
+    cell_verdicts: Vec<String>,
+}
+
+impl CellColumns {
+    fn with_capacity(n_cells: usize) -> Self {
+        CellColumns {
+            cells: Vec::with_capacity(n_cells),
+            first_rows: Vec::with_capacity(n_cells),
+            n_samples: Vec::with_capacity(n_cells),
+            n_ok: Vec::with_capacity(n_cells),
+            n_failed: Vec::with_capacity(n_cells),
+            stats: vec![Vec::with_capacity(n_cells); INDICATORS.len() * 8],
+            safe: Vec::with_capacity(n_cells),
+            gov_name: Vec::with_capacity(n_cells),
+            gov_util: Vec::with_capacity(n_cells),
+            ci: vec![[Vec::new(), Vec::new()]; N_INDICATORS],
+            ind_verdicts: vec![Vec::new(); N_INDICATORS],
+            cell_verdicts: Vec::with_capacity(n_cells),
+        }
     }
 
-    let mut out = Table::new();
-    push(
-        &mut out,
-        "cell",
-        ColumnData::U64(groups.keys().copied().collect()),
-    )?;
-    for name in &coords {
+    /// The cells table: cell, coordinates, counts, statistics, verdicts.
+    fn into_table(
+        self,
+        samples: &Table,
+        coords: &[String],
+        rule: SafetyRule,
+    ) -> Result<Table, AggregateError> {
+        let mut out = Table::new();
+        push(&mut out, "cell", ColumnData::U64(self.cells))?;
+        for name in coords {
+            let col = samples.column(name).expect("coordinate column exists");
+            push(&mut out, name, take(col, &self.first_rows))?;
+        }
+        push(&mut out, "n_samples", ColumnData::U64(self.n_samples))?;
+        push(&mut out, "n_ok", ColumnData::U64(self.n_ok))?;
+        push(&mut out, "n_failed", ColumnData::U64(self.n_failed))?;
+        let mut stats = self.stats.into_iter();
+        for name in INDICATORS {
+            for suffix in STAT_SUFFIXES {
+                let v = stats.next().expect("one vector per statistic");
+                push(&mut out, format!("{name}_{suffix}"), ColumnData::F64(v))?;
+            }
+        }
+        push(&mut out, "safe", ColumnData::Bool(self.safe))?;
+        push(
+            &mut out,
+            "governing_indicator",
+            ColumnData::Str(self.gov_name),
+        )?;
+        push(
+            &mut out,
+            "governing_utilisation",
+            ColumnData::F64(self.gov_util),
+        )?;
+        let suffix = rule_interval_suffix(rule);
+        for ((name, [lo, hi]), v) in INDICATORS.iter().zip(self.ci).zip(self.ind_verdicts) {
+            if let Some(q) = suffix {
+                push(&mut out, format!("{name}_{q}_lo"), ColumnData::F64(lo))?;
+                push(&mut out, format!("{name}_{q}_hi"), ColumnData::F64(hi))?;
+            }
+            push(&mut out, format!("{name}_verdict"), ColumnData::Str(v))?;
+        }
+        push(&mut out, "verdict", ColumnData::Str(self.cell_verdicts))?;
+        Ok(out)
+    }
+}
+
+/// The ok rows of cell `c` (sample rows `rows`), after checking that its
+/// samples agree on every coordinate, that no sample number repeats, and
+/// that every status is "ok", "diverged" or "error".
+fn cell_ok_rows(
+    samples: &Table,
+    coords: &[String],
+    sample: Option<&[u64]>,
+    status: &[String],
+    c: u64,
+    rows: &[usize],
+) -> Result<Vec<usize>, AggregateError> {
+    let first = rows[0];
+    for name in coords {
         let col = samples.column(name).expect("coordinate column exists");
-        push(&mut out, name, take(col, &first_rows))?;
-    }
-    push(&mut out, "n_samples", ColumnData::U64(n_samples))?;
-    push(&mut out, "n_ok", ColumnData::U64(n_ok_col))?;
-    push(&mut out, "n_failed", ColumnData::U64(n_failed_col))?;
-    let mut stats = stats.into_iter();
-    for name in INDICATORS {
-        for suffix in STAT_SUFFIXES {
-            let v = stats.next().expect("one vector per statistic");
-            push(&mut out, format!("{name}_{suffix}"), ColumnData::F64(v))?;
+        if let Some(&r) = rows
+            .iter()
+            .find(|&&r| value_at(col, r) != value_at(col, first))
+        {
+            return Err(AggregateError::BadValue {
+                column: name.clone(),
+                detail: format!(
+                    "cell {c}: samples disagree on the coordinate ({} at row {first}, {} at row {r})",
+                    value_at(col, first),
+                    value_at(col, r)
+                ),
+            });
         }
     }
-    push(&mut out, "safe", ColumnData::Bool(safe))?;
-    push(&mut out, "governing_indicator", ColumnData::Str(gov_name))?;
-    push(&mut out, "governing_utilisation", ColumnData::F64(gov_util))?;
-    let suffix = rule_interval_suffix(rule);
-    for ((name, [lo, hi]), v) in INDICATORS.iter().zip(ci).zip(ind_verdicts) {
-        if let Some(q) = suffix {
-            push(&mut out, format!("{name}_{q}_lo"), ColumnData::F64(lo))?;
-            push(&mut out, format!("{name}_{q}_hi"), ColumnData::F64(hi))?;
+    if let Some(sample) = sample {
+        let mut seen = BTreeSet::new();
+        for &r in rows {
+            if !seen.insert(sample[r]) {
+                return Err(AggregateError::BadValue {
+                    column: "sample".into(),
+                    detail: format!("cell {c}: sample {} appears twice", sample[r]),
+                });
+            }
         }
-        push(&mut out, format!("{name}_verdict"), ColumnData::Str(v))?;
     }
-    push(&mut out, "verdict", ColumnData::Str(cell_verdicts))?;
-    Ok(out)
+    let mut ok_rows = Vec::with_capacity(rows.len());
+    for &r in rows {
+        match status[r].as_str() {
+            "ok" => ok_rows.push(r),
+            "diverged" | "error" => {}
+            other => {
+                return Err(AggregateError::BadValue {
+                    column: "status".into(),
+                    detail: format!(
+                        "cell {c}, row {r}: status {other:?} is not \"ok\", \"diverged\" or \"error\""
+                    ),
+                });
+            }
+        }
+    }
+    Ok(ok_rows)
 }
 
 // ---------------------------------------------------------------------------
