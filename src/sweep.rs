@@ -395,120 +395,135 @@ fn apply(
         }
         "running" => {
             let s = text(value)?;
-            let vs = case
-                .get_mut("vehicles")
-                .and_then(|v| v.as_array_mut())
-                .ok_or_else(|| {
-                    Refusal::new(
-                        "case.vehicles",
-                        "(none)",
-                        "a `running` axis needs vehicles in the base case",
-                    )
-                    .in_file(file)
-                })?;
-            let line = |v: &toml::Value| v.get("line").and_then(|l| l.as_integer()).unwrap_or(1);
-            match s.as_str() {
-                "single" => {
-                    // "single" drops the line-2 vehicles; a vehicle on any
-                    // other line is an error of the base case, not
-                    // something to drop without a word.
-                    for (i, v) in vs.iter().enumerate() {
-                        let l = v.get("line").cloned();
-                        let ok = match &l {
-                            None => true,
-                            Some(toml::Value::Integer(n)) => *n == 1 || *n == 2,
-                            Some(_) => true, // refused by the case validation
-                        };
-                        if !ok {
-                            return Err(Refusal::new(
-                                format!("case.vehicles[{i}].line"),
-                                l.as_ref().map(toml_text).unwrap_or_default(),
-                                "running = \"single\" keeps the line-1 vehicles and drops those on line 2; no line other than 1 or 2 exists",
-                            )
-                            .in_file(file));
-                        }
-                    }
-                    vs.retain(|v| line(v) == 1);
-                }
-                "double" => {
-                    if !vs.iter().any(|v| line(v) == 2) {
-                        let copies: Vec<toml::Value> = vs
-                            .iter()
-                            .filter(|v| line(v) == 1)
-                            .map(|v| {
-                                let mut c = v.clone();
-                                if let Some(t) = c.as_table_mut() {
-                                    t.insert("line".into(), toml::Value::Integer(2));
-                                }
-                                c
-                            })
-                            .collect();
-                        vs.extend(copies);
-                    }
-                }
-                other => {
+            apply_running(case, &s, file)?;
+            Ok(Coord::Text(s))
+        }
+        key => apply_key_path(case, key, value, file),
+    }
+}
+
+/// The `running` axis: `"single"` keeps the line-1 vehicles, `"double"`
+/// adds a line-2 copy of them unless the base case has line-2 vehicles.
+fn apply_running(case: &mut toml::Value, s: &str, file: &Path) -> Result<()> {
+    let vs = case
+        .get_mut("vehicles")
+        .and_then(|v| v.as_array_mut())
+        .ok_or_else(|| {
+            Refusal::new(
+                "case.vehicles",
+                "(none)",
+                "a `running` axis needs vehicles in the base case",
+            )
+            .in_file(file)
+        })?;
+    let line = |v: &toml::Value| v.get("line").and_then(|l| l.as_integer()).unwrap_or(1);
+    match s {
+        "single" => {
+            // "single" drops the line-2 vehicles; a vehicle on any
+            // other line is an error of the base case, not
+            // something to drop without a word.
+            for (i, v) in vs.iter().enumerate() {
+                let l = v.get("line").cloned();
+                let ok = match &l {
+                    None => true,
+                    Some(toml::Value::Integer(n)) => *n == 1 || *n == 2,
+                    Some(_) => true, // refused by the case validation
+                };
+                if !ok {
                     return Err(Refusal::new(
-                        "sweep.running",
-                        other,
-                        "expected \"single\" or \"double\"",
+                        format!("case.vehicles[{i}].line"),
+                        l.as_ref().map(toml_text).unwrap_or_default(),
+                        "running = \"single\" keeps the line-1 vehicles and drops those on line 2; no line other than 1 or 2 exists",
                     )
                     .in_file(file));
                 }
             }
-            Ok(Coord::Text(s))
+            vs.retain(|v| line(v) == 1);
         }
-        key => {
-            let path: Vec<&str> = key
-                .strip_prefix("case.")
-                .unwrap_or(key)
-                .split('.')
-                .collect();
-            let bad = || {
-                Refusal::new(
-                    format!("sweep.axes.\"{key}\""),
-                    toml_text(value),
-                    "the key path does not lead to a table in [case]",
-                )
-                .in_file(file)
-            };
-            let mut cur: &mut toml::Value = case;
-            for p in &path[..path.len() - 1] {
-                cur = match cur {
-                    toml::Value::Table(t) => t
-                        .entry(p.to_string())
-                        .or_insert_with(|| toml::Value::Table(toml::Table::new())),
-                    toml::Value::Array(a) => {
-                        let i: usize = p.parse().map_err(|_| bad())?;
-                        a.get_mut(i).ok_or_else(bad)?
-                    }
-                    _ => return Err(bad()),
-                };
-            }
-            let last = path[path.len() - 1];
-            match cur {
-                toml::Value::Table(t) => {
-                    t.insert(last.into(), value.clone());
-                }
-                toml::Value::Array(a) => {
-                    // A key applied to every element (e.g. "vehicles.container_mass").
-                    for e in a.iter_mut() {
-                        if let Some(t) = e.as_table_mut() {
-                            t.insert(last.into(), value.clone());
+        "double" => {
+            if !vs.iter().any(|v| line(v) == 2) {
+                let copies: Vec<toml::Value> = vs
+                    .iter()
+                    .filter(|v| line(v) == 1)
+                    .map(|v| {
+                        let mut c = v.clone();
+                        if let Some(t) = c.as_table_mut() {
+                            t.insert("line".into(), toml::Value::Integer(2));
                         }
-                    }
-                }
-                _ => return Err(bad()),
+                        c
+                    })
+                    .collect();
+                vs.extend(copies);
             }
-            Ok(as_f64(value).map(Coord::Num).unwrap_or_else(|| {
-                Coord::Text(
-                    value
-                        .as_str()
-                        .map(str::to_string)
-                        .unwrap_or_else(|| toml_text(value)),
-                )
-            }))
+        }
+        other => {
+            return Err(
+                Refusal::new("sweep.running", other, "expected \"single\" or \"double\"")
+                    .in_file(file),
+            );
         }
     }
+    Ok(())
+}
+
+/// A `case.`-prefixed key path axis (e.g. `"vehicles.container_mass"`):
+/// the value is set at the path, on every element where the path meets an
+/// array; the coordinate is the number, or the value's text.
+fn apply_key_path(
+    case: &mut toml::Value,
+    key: &str,
+    value: &toml::Value,
+    file: &Path,
+) -> Result<Coord> {
+    let path: Vec<&str> = key
+        .strip_prefix("case.")
+        .unwrap_or(key)
+        .split('.')
+        .collect();
+    let bad = || {
+        Refusal::new(
+            format!("sweep.axes.\"{key}\""),
+            toml_text(value),
+            "the key path does not lead to a table in [case]",
+        )
+        .in_file(file)
+    };
+    let mut cur: &mut toml::Value = case;
+    for p in &path[..path.len() - 1] {
+        cur = match cur {
+            toml::Value::Table(t) => t
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new())),
+            toml::Value::Array(a) => {
+                let i: usize = p.parse().map_err(|_| bad())?;
+                a.get_mut(i).ok_or_else(bad)?
+            }
+            _ => return Err(bad()),
+        };
+    }
+    let last = path[path.len() - 1];
+    match cur {
+        toml::Value::Table(t) => {
+            t.insert(last.into(), value.clone());
+        }
+        toml::Value::Array(a) => {
+            // A key applied to every element (e.g. "vehicles.container_mass").
+            for e in a.iter_mut() {
+                if let Some(t) = e.as_table_mut() {
+                    t.insert(last.into(), value.clone());
+                }
+            }
+        }
+        _ => return Err(bad()),
+    }
+    Ok(as_f64(value).map(Coord::Num).unwrap_or_else(|| {
+        Coord::Text(
+            value
+                .as_str()
+                .map(str::to_string)
+                .unwrap_or_else(|| toml_text(value)),
+        )
+    }))
 }
 
 /// Read and validate a grid: every cell's case is built and checked before
@@ -524,6 +539,46 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         message: e.to_string(),
     })?;
     let s = &raw.sweep;
+    let sampling = check_sweep_settings(s, &raw.limits, path)?;
+    let (axes, total) = grid_axes(s, &sampling, path)?;
+    adaptive::validate_mode(s.mode, &axes, path)?;
+    // Cartesian product, last axis fastest.
+    let mut cells = Vec::with_capacity(total);
+    for index in 0..total {
+        cells.push(plan_cell(&raw, &axes, index, path)?);
+    }
+    let canonical = serde_json::to_string(&toml::Value::Table(
+        toml::from_str::<toml::Table>(&text).map_err(|e| VbcvError::Toml {
+            file: path.to_path_buf(),
+            message: e.to_string(),
+        })?,
+    ))
+    .map_err(|e| VbcvError::Internal(format!("canonical grid: {e}")))?;
+    Ok(SweepPlan {
+        name: path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into()),
+        file: path.to_path_buf(),
+        cells,
+        samples: sampling.max,
+        sampling,
+        mode: s.mode,
+        seed: s.seed,
+        limits: raw.limits,
+        rule: s.rule,
+        batch: s.batch,
+        zone_indicators: s.zone_indicators.clone(),
+        grid_hash: Fnv1a::of(canonical.as_bytes()),
+        confidence: s.confidence,
+        convergence_tolerance: s.convergence_tolerance,
+    })
+}
+
+/// The grid's own settings checked (sample counts, batch, tolerance, rule,
+/// confidence, limits, zone indicators), so that nothing is refused after
+/// the samples have run; returns the validated sampling.
+fn check_sweep_settings(s: &RawSweep, limits: &LimitOverrides, path: &Path) -> Result<Sampling> {
     let sampling = s.samples.validate(path)?;
     if s.batch == 0 {
         return Err(Refusal::new("sweep.batch", 0, "at least 1").in_file(path));
@@ -551,7 +606,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         )
         .in_file(path));
     }
-    Limits::resolve(1.0, &raw.limits).map_err(|r| r.in_file(path))?;
+    Limits::resolve(1.0, limits).map_err(|r| r.in_file(path))?;
     let mut zone_seen = BTreeSet::new();
     for z in &s.zone_indicators {
         if !INDICATORS.contains(&z.as_str()) {
@@ -566,7 +621,17 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
             return Err(Refusal::new("sweep.zone_indicators", z, "given twice").in_file(path));
         }
     }
-    let mut axes: Vec<(String, Vec<toml::Value>)> = Vec::new();
+    Ok(sampling)
+}
+
+/// One axis of a grid: its name and its values, in order.
+type GridAxis = (String, Vec<toml::Value>);
+
+/// The grid's axes (named ones first, then `[sweep.axes]`, in order) with
+/// their values, and the number of cells, refused above [`MAX_CELLS`] cells
+/// or [`MAX_SAMPLES`] samples.
+fn grid_axes(s: &RawSweep, sampling: &Sampling, path: &Path) -> Result<(Vec<GridAxis>, usize)> {
+    let mut axes: Vec<GridAxis> = Vec::new();
     for (name, spec) in [
         ("speed", &s.speed),
         ("wind", &s.wind),
@@ -613,105 +678,79 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         )
         .in_file(path));
     }
-    adaptive::validate_mode(s.mode, &axes, path)?;
-    // Cartesian product, last axis fastest.
-    let mut cells = Vec::with_capacity(total);
-    for index in 0..total {
-        let mut rem = index;
-        let mut picks = vec![0usize; axes.len()];
-        for (a, axis) in axes.iter().enumerate().rev() {
-            picks[a] = rem % axis.1.len();
-            rem /= axis.1.len();
-        }
-        let mut case_value = raw.case.clone();
-        let mut coords = Vec::new();
-        let mut removals = Removals::default();
-        for (a, axis) in axes.iter().enumerate() {
-            coords.push((
-                axis.0.clone(),
-                apply(
-                    &mut case_value,
-                    &axis.0,
-                    &axis.1[picks[a]],
-                    path,
-                    &mut removals,
-                )?,
-            ));
-        }
-        if let Some(t) = case_value.as_table_mut() {
-            if removals.wind {
-                t.remove("wind");
-            }
-            if removals.seismic {
-                t.remove("seismic");
-            }
-        }
-        let mut wrapper = toml::Table::new();
-        wrapper.insert("case".into(), case_value);
-        let rf: RawFile =
-            toml::Value::Table(wrapper)
-                .try_into()
-                .map_err(|e: toml::de::Error| VbcvError::Toml {
-                    file: path.to_path_buf(),
-                    message: format!("{}: {}", describe_cell(index, &coords), e.message()),
-                })?;
-        let in_cell = |e: VbcvError| match e {
-            VbcvError::Invalid {
-                file,
-                key,
-                value,
-                reason,
-            } => VbcvError::Invalid {
-                file,
-                key,
-                value,
-                reason: format!("{reason} (in {})", describe_cell(index, &coords)),
-            },
-            other => other,
-        };
-        let mut case = validate_case(rf.case, path).map_err(in_cell)?;
-        if case.vehicles.is_empty() {
-            return Err(in_cell(
-                Refusal::new(
-                    "case.vehicles",
-                    "[]",
-                    "a sweep needs at least one vehicle: speed is the axis of every table and plot",
-                )
-                .in_file(path),
-            ));
-        }
-        case.limits = raw.limits;
-        cells.push(Cell {
-            index: index as u64,
-            coords,
-            case,
-        });
+    Ok((axes, total))
+}
+
+/// Cell `index` of the Cartesian product of `axes` (last axis fastest):
+/// the base case with each axis value applied, then validated.
+fn plan_cell(raw: &RawGrid, axes: &[GridAxis], index: usize, path: &Path) -> Result<Cell> {
+    let mut rem = index;
+    let mut picks = vec![0usize; axes.len()];
+    for (a, axis) in axes.iter().enumerate().rev() {
+        picks[a] = rem % axis.1.len();
+        rem /= axis.1.len();
     }
-    let canonical = serde_json::to_string(&toml::Value::Table(
-        toml::from_str::<toml::Table>(&text).map_err(|e| VbcvError::Toml {
+    let mut case_value = raw.case.clone();
+    let mut coords = Vec::new();
+    let mut removals = Removals::default();
+    for (a, axis) in axes.iter().enumerate() {
+        coords.push((
+            axis.0.clone(),
+            apply(
+                &mut case_value,
+                &axis.0,
+                &axis.1[picks[a]],
+                path,
+                &mut removals,
+            )?,
+        ));
+    }
+    if let Some(t) = case_value.as_table_mut() {
+        if removals.wind {
+            t.remove("wind");
+        }
+        if removals.seismic {
+            t.remove("seismic");
+        }
+    }
+    let mut wrapper = toml::Table::new();
+    wrapper.insert("case".into(), case_value);
+    let rf: RawFile = toml::Value::Table(wrapper)
+        .try_into()
+        .map_err(|e: toml::de::Error| VbcvError::Toml {
             file: path.to_path_buf(),
-            message: e.to_string(),
-        })?,
-    ))
-    .map_err(|e| VbcvError::Internal(format!("canonical grid: {e}")))?;
-    Ok(SweepPlan {
-        name: path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "sweep".into()),
-        file: path.to_path_buf(),
-        cells,
-        samples: sampling.max,
-        sampling,
-        mode: s.mode,
-        seed: s.seed,
-        limits: raw.limits,
-        rule: s.rule,
-        batch: s.batch,
-        zone_indicators: s.zone_indicators.clone(),
-        grid_hash: Fnv1a::of(canonical.as_bytes()),
-        confidence: s.confidence,
-        convergence_tolerance: s.convergence_tolerance,
+            message: format!("{}: {}", describe_cell(index, &coords), e.message()),
+        })?;
+    let in_cell = |e: VbcvError| match e {
+        VbcvError::Invalid {
+            file,
+            key,
+            value,
+            reason,
+        } => VbcvError::Invalid {
+            file,
+            key,
+            value,
+            reason: format!("{reason} (in {})", describe_cell(index, &coords)),
+        },
+        other => other,
+    };
+    let mut case = validate_case(rf.case, path).map_err(in_cell)?;
+    if case.vehicles.is_empty() {
+        return Err(in_cell(
+            Refusal::new(
+                "case.vehicles",
+                "[]",
+                "a sweep needs at least one vehicle: speed is the axis of every table and plot",
+            )
+            .in_file(path),
+        ));
+    }
+    case.limits = raw.limits;
+    Ok(Cell {
+        index: index as u64,
+        coords,
+        case,
     })
 }
 
@@ -1706,62 +1745,8 @@ pub fn run_prepared(
         &opts.out,
         &format!("vbcv sweep {} --shard {si}/{sn}", plan.file.display()),
     )?;
-    let mut notes = Vec::new();
-    if let Some(h) = &lock.broke_stale {
-        notes.push(format!(
-            "{}: broke the stale lock of a process that is gone ({h})",
-            opts.out.display()
-        ));
-    }
-    if lock.finished_swap {
-        notes.push(format!(
-            "{}: finished replacing the result set that an interrupted run had staged",
-            opts.out.display()
-        ));
-    }
-    let parts_dir = opts.out.join(".parts");
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| VbcvError::Io { path: p, source }
-    };
-    // The grid must match the one that wrote the parts, or, without parts,
-    // the finished results in the folder.
-    let stamp = parts_dir.join("grid_hash");
-    let hash_text = format!("{:016x} {}/{}", plan.grid_hash, si, sn);
-    if opts.resume {
-        let refuse = |what: String| VbcvError::Invalid {
-            file: plan.file.clone(),
-            key: "--resume".into(),
-            value: opts.out.display().to_string(),
-            reason: format!("cannot resume: {what}; run without --resume to replace it"),
-        };
-        if let Ok(old) = std::fs::read_to_string(&stamp) {
-            if old.trim() != hash_text {
-                return Err(refuse(format!(
-                    "the folder holds parts of another grid or shard ({})",
-                    old.trim()
-                )));
-            }
-        } else if let Ok(text) = std::fs::read_to_string(opts.out.join(MANIFEST_NAME)) {
-            let m: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-            let theirs = format!(
-                "{} {}",
-                m["grid_hash"].as_str().unwrap_or("?"),
-                m["shard"].as_str().unwrap_or("?")
-            );
-            if theirs != hash_text {
-                return Err(refuse(format!(
-                    "the folder holds the finished results of another grid or shard (grid {}, hash {theirs})",
-                    m["grid"].as_str().unwrap_or("?")
-                )));
-            }
-        }
-    }
-    if !opts.resume && parts_dir.exists() {
-        std::fs::remove_dir_all(&parts_dir).map_err(io(&parts_dir))?;
-    }
-    std::fs::create_dir_all(&parts_dir).map_err(io(&parts_dir))?;
-    write_atomic(&stamp, hash_text.as_bytes()).map_err(|e| VbcvError::from_write(&stamp, e))?;
+    let notes = lock_notes(&lock, &opts.out);
+    let parts_dir = open_parts_dir(plan, opts)?;
     if plan.sampling.is_adaptive() || plan.mode == SweepMode::SpeedLimit {
         // Rounds of batches per cell, or the speed-limit search
         // (docs/DESIGN.md §7): their own runner, the same folder contract.
@@ -1782,18 +1767,7 @@ pub fn run_prepared(
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| VbcvError::Internal(format!("thread pool: {e}")))?;
-    let use_bar = opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let bar = if use_bar {
-        indicatif::ProgressBar::new(n_items)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} samples ({per_sec}, ETA {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar(opts, n_items);
     // Batches run concurrently (samples inside a batch too), so no barrier
     // idles a thread at the end of each batch; every finished batch is
     // written at once as its own part (the checkpoint).
@@ -1841,24 +1815,11 @@ pub fn run_prepared(
     // the report, the manifest last.
     let staging = lock.stage()?;
     let samples_path = staging.path().join("samples.parquet");
-    let werr = |e| VbcvError::from_write(&samples_path, e);
-    let mut w = ParquetStreamWriter::create(&samples_path, &schema(plan), &samples_metadata(plan))
-        .map_err(werr)?;
-    let mut failed = 0;
-    for b in 0..n_batches {
-        let pp = part_path(&opts.out, b);
-        // A part is this run's own output: failing to read it back is an
-        // output failure.
-        let (t, _) = read_parquet(&pp).map_err(|e| VbcvError::from_write(&pp, e))?;
-        if let Some(ColumnData::Str(st)) = t.column("status") {
-            failed += st.iter().filter(|s| s.as_str() != "ok").count();
-        }
-        w.write_batch(&t).map_err(werr)?;
-    }
-    w.finish().map_err(werr)?;
+    let failed = join_parts(plan, &opts.out, n_batches, &samples_path)?;
     let mut set = vec!["samples.parquet".to_string()];
     let wall = start.elapsed().as_secs_f64();
-    let (samples, _) = read_parquet(&samples_path).map_err(werr)?;
+    let (samples, _) =
+        read_parquet(&samples_path).map_err(|e| VbcvError::from_write(&samples_path, e))?;
     if sn == 1 {
         set.extend(write_report(
             &limits,
@@ -1890,6 +1851,121 @@ pub fn run_prepared(
         files,
         notes,
     })
+}
+
+/// Notes on what taking the folder lock did (a stale lock broken, an
+/// interrupted swap finished).
+fn lock_notes(lock: &FolderLock, out: &Path) -> Vec<String> {
+    let mut notes = Vec::new();
+    if let Some(h) = &lock.broke_stale {
+        notes.push(format!(
+            "{}: broke the stale lock of a process that is gone ({h})",
+            out.display()
+        ));
+    }
+    if lock.finished_swap {
+        notes.push(format!(
+            "{}: finished replacing the result set that an interrupted run had staged",
+            out.display()
+        ));
+    }
+    notes
+}
+
+/// The checkpoint folder `DIR/.parts/`, stamped with the grid hash and
+/// shard. With `--resume` the grid must match the one that wrote the parts
+/// or, without parts, the finished results in the folder; without it, old
+/// parts are removed.
+fn open_parts_dir(plan: &SweepPlan, opts: &SweepOptions) -> Result<PathBuf> {
+    let (si, sn) = opts.shard;
+    let parts_dir = opts.out.join(".parts");
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| VbcvError::Io { path: p, source }
+    };
+    // The grid must match the one that wrote the parts, or, without parts,
+    // the finished results in the folder.
+    let stamp = parts_dir.join("grid_hash");
+    let hash_text = format!("{:016x} {}/{}", plan.grid_hash, si, sn);
+    if opts.resume {
+        let refuse = |what: String| VbcvError::Invalid {
+            file: plan.file.clone(),
+            key: "--resume".into(),
+            value: opts.out.display().to_string(),
+            reason: format!("cannot resume: {what}; run without --resume to replace it"),
+        };
+        if let Ok(old) = std::fs::read_to_string(&stamp) {
+            if old.trim() != hash_text {
+                return Err(refuse(format!(
+                    "the folder holds parts of another grid or shard ({})",
+                    old.trim()
+                )));
+            }
+        } else if let Ok(text) = std::fs::read_to_string(opts.out.join(MANIFEST_NAME)) {
+            let m: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+            let theirs = format!(
+                "{} {}",
+                m["grid_hash"].as_str().unwrap_or("?"),
+                m["shard"].as_str().unwrap_or("?")
+            );
+            if theirs != hash_text {
+                return Err(refuse(format!(
+                    "the folder holds the finished results of another grid or shard (grid {}, hash {theirs})",
+                    m["grid"].as_str().unwrap_or("?")
+                )));
+            }
+        }
+    }
+    if !opts.resume && parts_dir.exists() {
+        std::fs::remove_dir_all(&parts_dir).map_err(io(&parts_dir))?;
+    }
+    std::fs::create_dir_all(&parts_dir).map_err(io(&parts_dir))?;
+    write_atomic(&stamp, hash_text.as_bytes()).map_err(|e| VbcvError::from_write(&stamp, e))?;
+    Ok(parts_dir)
+}
+
+/// The progress bar of `n_items` samples, drawn only on a terminal when
+/// asked for.
+fn progress_bar(opts: &SweepOptions, n_items: u64) -> indicatif::ProgressBar {
+    let use_bar = opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = if use_bar {
+        indicatif::ProgressBar::new(n_items)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} samples ({per_sec}, ETA {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Join the `n_batches` parts of `out/.parts/` (streaming, in batch order)
+/// into `samples_path`; returns the number of failed samples.
+fn join_parts(
+    plan: &SweepPlan,
+    out: &Path,
+    n_batches: usize,
+    samples_path: &Path,
+) -> Result<usize> {
+    let werr = |e| VbcvError::from_write(samples_path, e);
+    let mut w = ParquetStreamWriter::create(samples_path, &schema(plan), &samples_metadata(plan))
+        .map_err(werr)?;
+    let mut failed = 0;
+    for b in 0..n_batches {
+        let pp = part_path(out, b);
+        // A part is this run's own output: failing to read it back is an
+        // output failure.
+        let (t, _) = read_parquet(&pp).map_err(|e| VbcvError::from_write(&pp, e))?;
+        if let Some(ColumnData::Str(st)) = t.column("status") {
+            failed += st.iter().filter(|s| s.as_str() != "ok").count();
+        }
+        w.write_batch(&t).map_err(werr)?;
+    }
+    w.finish().map_err(werr)?;
+    Ok(failed)
 }
 
 /// The manifest fields every sweep writes (docs/DESIGN.md §10.5), with the
@@ -2029,33 +2105,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     let (raw, m) = first.expect("at least one shard");
-    let (Some(ColumnData::U64(cell)), Some(ColumnData::U64(sample))) =
-        (all.column("cell"), all.column("sample"))
-    else {
-        return Err(VbcvError::BadFile {
-            path: dirs[0].join("samples.parquet"),
-            detail: "lacks the cell/sample columns".into(),
-        });
-    };
-    let mut order: Vec<usize> = (0..all.rows()).collect();
-    order.sort_by_key(|&i| (cell[i], sample[i]));
-    for w in order.windows(2) {
-        if (cell[w[0]], sample[w[0]]) == (cell[w[1]], sample[w[1]]) {
-            return Err(VbcvError::Invalid {
-                file: PathBuf::from("vbcv merge"),
-                key: "DIR".into(),
-                value: dirs
-                    .iter()
-                    .map(|d| d.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(" "),
-                reason: format!(
-                    "duplicate sample (cell {}, sample {}) in the shards: a shard is given twice",
-                    cell[w[0]], sample[w[0]]
-                ),
-            });
-        }
-    }
+    let (cell, sample, order) = merge_order(&all, dirs)?;
     let expected = m.cells * m.samples_per_cell;
     let adaptive = adaptive::is_adaptive_manifest(&raw);
     if adaptive {
@@ -2080,24 +2130,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     // Every input is read and checked: only now is the output touched.
     let lock = FolderLock::acquire(out, &format!("vbcv merge --out {}", out.display()))?;
     let staging = lock.stage()?;
-    let sp = staging.path().join("samples.parquet");
-    let werr = |e| VbcvError::from_write(&sp, e);
-    let meta = vec![
-        ("engine".to_string(), m.engine.clone()),
-        ("grid".to_string(), m.grid.clone()),
-    ];
-    // The unsharded run writes one batch per part: the same chunks give the
-    // same bytes.
-    let mut w = ParquetStreamWriter::create(&sp, &merged.schema(), &meta).map_err(werr)?;
-    let chunk = m.batch.unwrap_or(merged.rows().max(1)).max(1);
-    let mut lo = 0;
-    while lo < merged.rows() {
-        let hi = (lo + chunk).min(merged.rows());
-        let idx: Vec<usize> = (lo..hi).collect();
-        w.write_batch(&merged.select_rows(&idx)).map_err(werr)?;
-        lo = hi;
-    }
-    w.finish().map_err(werr)?;
+    write_merged_samples(&staging.path().join("samples.parquet"), &merged, &m)?;
     let mut set = vec!["samples.parquet".to_string()];
     set.extend(write_report(
         &limits,
@@ -2125,4 +2158,61 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         adaptive::annotate(staging.path(), &mm)?;
     }
     commit_set(staging, mm, set)
+}
+
+/// The rows of the joined shards `all` in (cell, sample) order, with its
+/// cell and sample columns; a (cell, sample) given twice (a shard given
+/// twice) is refused.
+fn merge_order<'a>(all: &'a Table, dirs: &[PathBuf]) -> Result<(&'a [u64], &'a [u64], Vec<usize>)> {
+    let (Some(ColumnData::U64(cell)), Some(ColumnData::U64(sample))) =
+        (all.column("cell"), all.column("sample"))
+    else {
+        return Err(VbcvError::BadFile {
+            path: dirs[0].join("samples.parquet"),
+            detail: "lacks the cell/sample columns".into(),
+        });
+    };
+    let mut order: Vec<usize> = (0..all.rows()).collect();
+    order.sort_by_key(|&i| (cell[i], sample[i]));
+    for w in order.windows(2) {
+        if (cell[w[0]], sample[w[0]]) == (cell[w[1]], sample[w[1]]) {
+            return Err(VbcvError::Invalid {
+                file: PathBuf::from("vbcv merge"),
+                key: "DIR".into(),
+                value: dirs
+                    .iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                reason: format!(
+                    "duplicate sample (cell {}, sample {}) in the shards: a shard is given twice",
+                    cell[w[0]], sample[w[0]]
+                ),
+            });
+        }
+    }
+    Ok((cell, sample, order))
+}
+
+/// Write the merged samples into `sp` in the grid's batches with the
+/// unsharded run's Parquet metadata, so that the bytes are the same.
+fn write_merged_samples(sp: &Path, merged: &Table, m: &ManifestIn) -> Result<()> {
+    let werr = |e| VbcvError::from_write(sp, e);
+    let meta = vec![
+        ("engine".to_string(), m.engine.clone()),
+        ("grid".to_string(), m.grid.clone()),
+    ];
+    // The unsharded run writes one batch per part: the same chunks give the
+    // same bytes.
+    let mut w = ParquetStreamWriter::create(sp, &merged.schema(), &meta).map_err(werr)?;
+    let chunk = m.batch.unwrap_or(merged.rows().max(1)).max(1);
+    let mut lo = 0;
+    while lo < merged.rows() {
+        let hi = (lo + chunk).min(merged.rows());
+        let idx: Vec<usize> = (lo..hi).collect();
+        w.write_batch(&merged.select_rows(&idx)).map_err(werr)?;
+        lo = hi;
+    }
+    w.finish().map_err(werr)?;
+    Ok(())
 }
