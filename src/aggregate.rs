@@ -3,7 +3,8 @@
 //!
 //! The flow is `samples` table → [`aggregate_cells`] → `cells` table →
 //! [`speed_limit_table`] (→ [`speed_limits_markdown`]) and
-//! [`safety_zone_plots`].
+//! [`safety_zone_maps`]. Aggregation returns data (tables, zone grids); the
+//! io layer draws and writes it (`io::zones`, docs/DESIGN.md §9).
 //!
 //! # Conventions
 //!
@@ -31,8 +32,8 @@
 //!   The reported `_exceed` columns, however, are over the ok samples only.
 //! * **Strict inequalities.** A sample exceeds a limit when its value is
 //!   `> limit`; a cell is safe when every indicator's utilisation is `< 1`
-//!   (e.g. p95 `<` limit). This matches the safe zone `z < limit` shaded by
-//!   [`ContourPlot`].
+//!   (e.g. p95 `<` limit). This matches the safe zone `z < limit` shaded on
+//!   the drawn map (`io::svg::ContourPlot`).
 
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BTreeSet};
@@ -40,22 +41,16 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::svg::ContourPlot;
-use crate::io::table::{ColumnData, ColumnKind, Table};
 use crate::reliability::{
     DEFAULT_CONFIDENCE, anderson_darling, fit_gev, fit_gumbel, quantile_ci, reliability_index,
     two_sided_z,
 };
 use crate::safety::{INDICATORS, N_INDICATORS};
+use crate::table::{ColumnData, ColumnKind, Table};
 
 /// z of the two-sided 95 % normal interval, used for the Wilson intervals of
 /// the exceedance fractions.
 pub const Z95: f64 = 1.959964;
-
-/// Width (px) of the safety-zone SVGs.
-const PLOT_WIDTH: f64 = 720.0;
-/// Height (px) of the safety-zone SVGs.
-const PLOT_HEIGHT: f64 = 520.0;
 
 /// The coordinate columns with a fixed meaning (and kind); further
 /// coordinates are the `axis_*` columns.
@@ -573,18 +568,7 @@ pub fn aggregate_cells_at(
         groups.entry(c).or_default().push(row);
     }
 
-    let n_cells = groups.len();
-    let mut first_rows = Vec::with_capacity(n_cells);
-    let mut n_samples = Vec::with_capacity(n_cells);
-    let mut n_ok_col = Vec::with_capacity(n_cells);
-    let mut n_failed_col = Vec::with_capacity(n_cells);
-    let mut stats: Vec<Vec<f64>> = vec![Vec::with_capacity(n_cells); INDICATORS.len() * 8];
-    let mut safe = Vec::with_capacity(n_cells);
-    let mut gov_name = Vec::with_capacity(n_cells);
-    let mut gov_util = Vec::with_capacity(n_cells);
-    let mut ci: Vec<[Vec<f64>; 2]> = vec![[Vec::new(), Vec::new()]; N_INDICATORS];
-    let mut ind_verdicts: Vec<Vec<String>> = vec![Vec::new(); N_INDICATORS];
-    let mut cell_verdicts = Vec::with_capacity(n_cells);
+    let mut out = CellColumns::with_capacity(groups.len());
 
     for (&c, rows) in &groups {
         let limit_values = resolve_limits(&limits_of(c)).map_err(|e| match e {
@@ -595,48 +579,7 @@ pub fn aggregate_cells_at(
             other => other,
         })?;
         let first = rows[0];
-        for name in &coords {
-            let col = samples.column(name).expect("coordinate column exists");
-            if let Some(&r) = rows
-                .iter()
-                .find(|&&r| value_at(col, r) != value_at(col, first))
-            {
-                return Err(AggregateError::BadValue {
-                    column: name.clone(),
-                    detail: format!(
-                        "cell {c}: samples disagree on the coordinate ({} at row {first}, {} at row {r})",
-                        value_at(col, first),
-                        value_at(col, r)
-                    ),
-                });
-            }
-        }
-        if let Some(sample) = sample {
-            let mut seen = BTreeSet::new();
-            for &r in rows {
-                if !seen.insert(sample[r]) {
-                    return Err(AggregateError::BadValue {
-                        column: "sample".into(),
-                        detail: format!("cell {c}: sample {} appears twice", sample[r]),
-                    });
-                }
-            }
-        }
-        let mut ok_rows = Vec::with_capacity(rows.len());
-        for &r in rows {
-            match status[r].as_str() {
-                "ok" => ok_rows.push(r),
-                "diverged" | "error" => {}
-                other => {
-                    return Err(AggregateError::BadValue {
-                        column: "status".into(),
-                        detail: format!(
-                            "cell {c}, row {r}: status {other:?} is not \"ok\", \"diverged\" or \"error\""
-                        ),
-                    });
-                }
-            }
-        }
+        let ok_rows = cell_ok_rows(samples, &coords, sample, status, c, rows)?;
         let n_failed = rows.len() - ok_rows.len();
         let mut best: Option<(usize, f64, f64)> = None;
         let mut verdicts = Vec::with_capacity(N_INDICATORS);
@@ -648,11 +591,11 @@ pub fn aggregate_cells_at(
                 // displacements, docs/DESIGN.md §3.3): NaN statistics, not
                 // judged.
                 for k in 0..8 {
-                    stats[i * 8 + k].push(f64::NAN);
+                    out.stats[i * 8 + k].push(f64::NAN);
                 }
-                ci[i][0].push(f64::NAN);
-                ci[i][1].push(f64::NAN);
-                ind_verdicts[i].push(NOT_COMPUTED.to_string());
+                out.ci[i][0].push(f64::NAN);
+                out.ci[i][1].push(f64::NAN);
+                out.ind_verdicts[i].push(NOT_COMPUTED.to_string());
                 continue;
             }
             if let Some(pos) = ok.iter().position(|x| !x.is_finite()) {
@@ -665,9 +608,9 @@ pub fn aggregate_cells_at(
                 });
             }
             let s = indicator_stats(&mut ok, n_failed, limit_values[i], rule, level);
-            ci[i][0].push(s.rule_lo);
-            ci[i][1].push(s.rule_hi);
-            ind_verdicts[i].push(s.verdict.as_str().to_string());
+            out.ci[i][0].push(s.rule_lo);
+            out.ci[i][1].push(s.rule_hi);
+            out.ind_verdicts[i].push(s.verdict.as_str().to_string());
             verdicts.push(s.verdict);
             for (k, v) in [
                 s.mean,
@@ -682,7 +625,7 @@ pub fn aggregate_cells_at(
             .into_iter()
             .enumerate()
             {
-                stats[i * 8 + k].push(v);
+                out.stats[i * 8 + k].push(v);
             }
             let better = match best {
                 None => true,
@@ -697,51 +640,163 @@ pub fn aggregate_cells_at(
             }
         }
         let (gi, gu, _) = best.expect("there are indicators");
-        first_rows.push(first);
-        n_samples.push(rows.len() as u64);
-        n_ok_col.push(ok_rows.len() as u64);
-        n_failed_col.push(n_failed as u64);
+        out.cells.push(c);
+        out.first_rows.push(first);
+        out.n_samples.push(rows.len() as u64);
+        out.n_ok.push(ok_rows.len() as u64);
+        out.n_failed.push(n_failed as u64);
         // NaN utilisation (impossible: a cell has samples, and without ok
         // samples the utilisation is +∞) would fail this test too.
-        safe.push(gu < 1.0);
-        gov_name.push(INDICATORS[gi].to_string());
-        gov_util.push(gu);
-        cell_verdicts.push(Verdict::combine(verdicts).as_str().to_string());
+        out.safe.push(gu < 1.0);
+        out.gov_name.push(INDICATORS[gi].to_string());
+        out.gov_util.push(gu);
+        out.cell_verdicts
+            .push(Verdict::combine(verdicts).as_str().to_string());
+    }
+    out.into_table(samples, &coords, rule)
+}
+
+/// The per-cell columns of [`aggregate_cells_at`], one entry per cell in
+/// cell order; [`CellColumns::into_table`] lays them out as the cells table
+/// (docs/DESIGN.md §10.2).
+struct CellColumns {
+    cells: Vec<u64>,
+    /// A sample row of each cell, for its coordinates.
+    first_rows: Vec<usize>,
+    n_samples: Vec<u64>,
+    n_ok: Vec<u64>,
+    n_failed: Vec<u64>,
+    /// Per indicator, its 8 statistics in [`STAT_SUFFIXES`] order.
+    stats: Vec<Vec<f64>>,
+    safe: Vec<bool>,
+    gov_name: Vec<String>,
+    gov_util: Vec<f64>,
+    /// Per indicator, the rule statistic's interval (lo, hi).
+    ci: Vec<[Vec<f64>; 2]>,
+    ind_verdicts: Vec<Vec<String>>,
+    cell_verdicts: Vec<String>,
+}
+
+impl CellColumns {
+    fn with_capacity(n_cells: usize) -> Self {
+        CellColumns {
+            cells: Vec::with_capacity(n_cells),
+            first_rows: Vec::with_capacity(n_cells),
+            n_samples: Vec::with_capacity(n_cells),
+            n_ok: Vec::with_capacity(n_cells),
+            n_failed: Vec::with_capacity(n_cells),
+            stats: vec![Vec::with_capacity(n_cells); INDICATORS.len() * 8],
+            safe: Vec::with_capacity(n_cells),
+            gov_name: Vec::with_capacity(n_cells),
+            gov_util: Vec::with_capacity(n_cells),
+            ci: vec![[Vec::new(), Vec::new()]; N_INDICATORS],
+            ind_verdicts: vec![Vec::new(); N_INDICATORS],
+            cell_verdicts: Vec::with_capacity(n_cells),
+        }
     }
 
-    let mut out = Table::new();
-    push(
-        &mut out,
-        "cell",
-        ColumnData::U64(groups.keys().copied().collect()),
-    )?;
-    for name in &coords {
+    /// The cells table: cell, coordinates, counts, statistics, verdicts.
+    fn into_table(
+        self,
+        samples: &Table,
+        coords: &[String],
+        rule: SafetyRule,
+    ) -> Result<Table, AggregateError> {
+        let mut out = Table::new();
+        push(&mut out, "cell", ColumnData::U64(self.cells))?;
+        for name in coords {
+            let col = samples.column(name).expect("coordinate column exists");
+            push(&mut out, name, take(col, &self.first_rows))?;
+        }
+        push(&mut out, "n_samples", ColumnData::U64(self.n_samples))?;
+        push(&mut out, "n_ok", ColumnData::U64(self.n_ok))?;
+        push(&mut out, "n_failed", ColumnData::U64(self.n_failed))?;
+        let mut stats = self.stats.into_iter();
+        for name in INDICATORS {
+            for suffix in STAT_SUFFIXES {
+                let v = stats.next().expect("one vector per statistic");
+                push(&mut out, format!("{name}_{suffix}"), ColumnData::F64(v))?;
+            }
+        }
+        push(&mut out, "safe", ColumnData::Bool(self.safe))?;
+        push(
+            &mut out,
+            "governing_indicator",
+            ColumnData::Str(self.gov_name),
+        )?;
+        push(
+            &mut out,
+            "governing_utilisation",
+            ColumnData::F64(self.gov_util),
+        )?;
+        let suffix = rule_interval_suffix(rule);
+        for ((name, [lo, hi]), v) in INDICATORS.iter().zip(self.ci).zip(self.ind_verdicts) {
+            if let Some(q) = suffix {
+                push(&mut out, format!("{name}_{q}_lo"), ColumnData::F64(lo))?;
+                push(&mut out, format!("{name}_{q}_hi"), ColumnData::F64(hi))?;
+            }
+            push(&mut out, format!("{name}_verdict"), ColumnData::Str(v))?;
+        }
+        push(&mut out, "verdict", ColumnData::Str(self.cell_verdicts))?;
+        Ok(out)
+    }
+}
+
+/// The ok rows of cell `c` (sample rows `rows`), after checking that its
+/// samples agree on every coordinate, that no sample number repeats, and
+/// that every status is "ok", "diverged" or "error".
+fn cell_ok_rows(
+    samples: &Table,
+    coords: &[String],
+    sample: Option<&[u64]>,
+    status: &[String],
+    c: u64,
+    rows: &[usize],
+) -> Result<Vec<usize>, AggregateError> {
+    let first = rows[0];
+    for name in coords {
         let col = samples.column(name).expect("coordinate column exists");
-        push(&mut out, name, take(col, &first_rows))?;
-    }
-    push(&mut out, "n_samples", ColumnData::U64(n_samples))?;
-    push(&mut out, "n_ok", ColumnData::U64(n_ok_col))?;
-    push(&mut out, "n_failed", ColumnData::U64(n_failed_col))?;
-    let mut stats = stats.into_iter();
-    for name in INDICATORS {
-        for suffix in STAT_SUFFIXES {
-            let v = stats.next().expect("one vector per statistic");
-            push(&mut out, format!("{name}_{suffix}"), ColumnData::F64(v))?;
+        if let Some(&r) = rows
+            .iter()
+            .find(|&&r| value_at(col, r) != value_at(col, first))
+        {
+            return Err(AggregateError::BadValue {
+                column: name.clone(),
+                detail: format!(
+                    "cell {c}: samples disagree on the coordinate ({} at row {first}, {} at row {r})",
+                    value_at(col, first),
+                    value_at(col, r)
+                ),
+            });
         }
     }
-    push(&mut out, "safe", ColumnData::Bool(safe))?;
-    push(&mut out, "governing_indicator", ColumnData::Str(gov_name))?;
-    push(&mut out, "governing_utilisation", ColumnData::F64(gov_util))?;
-    let suffix = rule_interval_suffix(rule);
-    for ((name, [lo, hi]), v) in INDICATORS.iter().zip(ci).zip(ind_verdicts) {
-        if let Some(q) = suffix {
-            push(&mut out, format!("{name}_{q}_lo"), ColumnData::F64(lo))?;
-            push(&mut out, format!("{name}_{q}_hi"), ColumnData::F64(hi))?;
+    if let Some(sample) = sample {
+        let mut seen = BTreeSet::new();
+        for &r in rows {
+            if !seen.insert(sample[r]) {
+                return Err(AggregateError::BadValue {
+                    column: "sample".into(),
+                    detail: format!("cell {c}: sample {} appears twice", sample[r]),
+                });
+            }
         }
-        push(&mut out, format!("{name}_verdict"), ColumnData::Str(v))?;
     }
-    push(&mut out, "verdict", ColumnData::Str(cell_verdicts))?;
-    Ok(out)
+    let mut ok_rows = Vec::with_capacity(rows.len());
+    for &r in rows {
+        match status[r].as_str() {
+            "ok" => ok_rows.push(r),
+            "diverged" | "error" => {}
+            other => {
+                return Err(AggregateError::BadValue {
+                    column: "status".into(),
+                    detail: format!(
+                        "cell {c}, row {r}: status {other:?} is not \"ok\", \"diverged\" or \"error\""
+                    ),
+                });
+            }
+        }
+    }
+    Ok(ok_rows)
 }
 
 // ---------------------------------------------------------------------------
@@ -1268,42 +1323,75 @@ type MdCell = Box<dyn Fn(usize) -> String>;
 // Safety-zone maps
 // ---------------------------------------------------------------------------
 
-/// Safety-zone maps like the paper's Figs. 11–14 from a cells table.
+/// One safety-zone map of [`safety_zone_maps`]: the plot's data, drawn by
+/// `io::zones::safety_zone_svg`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafetyZoneMap {
+    /// File stem, e.g. `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`.
+    pub stem: String,
+    /// Plot title: the given title (or the statistic) and the group.
+    pub title: String,
+    /// Vehicle speeds (m/s), ascending: the x grid shared by all maps.
+    pub xs: Vec<f64>,
+    /// Values of the y coordinate (its unit), ascending: the shared y grid.
+    pub ys: Vec<f64>,
+    /// The statistic at `(ys[iy], xs[ix])` as `z[iy][ix]`, in its unit; NaN
+    /// where there is no cell or its statistic is not finite.
+    pub z: Vec<Vec<f64>>,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label (the coordinate and its unit).
+    pub y_label: String,
+    /// Colour-bar label (the statistic and its unit).
+    pub colorbar_label: String,
+    /// The limit (unit of the statistic), drawn as the thick contour; the
+    /// side `z < limit` is the safe zone.
+    pub limit: f64,
+    /// Legend text of the limit contour.
+    pub limit_label: String,
+}
+
+impl SafetyZoneMap {
+    /// Whether any grid point holds a finite value (a map without one is
+    /// drawn as a note, not a plot).
+    pub fn has_data(&self) -> bool {
+        self.z.iter().flatten().any(|v| v.is_finite())
+    }
+}
+
+/// Safety-zone maps like the paper's Figs. 11–14 from a cells table, as
+/// data; `io::zones::safety_zone_plots` draws them as SVG.
 ///
 /// `statistic` names an F64 column of `cells` (e.g.
-/// `"bridge_lat_acc_mps2_p95"`, in the indicator's unit), drawn as filled
-/// contours over vehicle speed `speed_mps` (x, m/s) × `y_axis` (an F64
-/// coordinate column: `"wind_mps"`, mean wind Ū(10) in m/s, or `"pga_g"`, in
-/// g, or an F64 `axis_*`). `limit` (same unit as the statistic) is drawn as a
-/// thick contour and the side `statistic < limit` is shaded as the safe
-/// zone; note that this is the zone of this one statistic, not the combined
-/// verdict of the `safe` column (plot `governing_utilisation` with limit 1
-/// for that).
+/// `"bridge_lat_acc_mps2_p95"`, in the indicator's unit), mapped over
+/// vehicle speed `speed_mps` (x, m/s) × `y_axis` (an F64 coordinate column:
+/// `"wind_mps"`, mean wind Ū(10) in m/s, or `"pga_g"`, in g, or an F64
+/// `axis_*`). `limit` (same unit as the statistic) bounds the safe zone
+/// `statistic < limit`; note that this is the zone of this one statistic,
+/// not the combined verdict of the `safe` column (map
+/// `governing_utilisation` with limit 1 for that).
 ///
-/// One plot per combination of the remaining coordinates (typically
+/// One map per combination of the remaining coordinates (typically
 /// `support` × `running`). The x and y grids are the union of the values in
-/// the whole table, so all plots share their axes; a grid point without a
-/// cell, or whose statistic is not finite (e.g. every sample failed), is a
-/// NaN cell drawn grey ("no data").
+/// the whole table, so all maps share their axes; a grid point without a
+/// cell, or whose statistic is not finite (e.g. every sample failed), is
+/// NaN ("no data").
 ///
-/// Returns `(file_stem, svg)` pairs in group order, the stem being
+/// Maps come in group order, the stem being
 /// `zone_<statistic>_<y>_<support>_<running>` (`<y>` = `wind`, `pga` or the
 /// axis key) plus `<coordinate>-<value>` for any other coordinate that varies
 /// in the table, reduced to `[A-Za-z0-9._-]`, e.g.
-/// `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`. The plot title is
+/// `"zone_bridge_lat_acc_mps2_p95_wind_rigid_double"`. The title is
 /// `title` (or a description of the statistic when empty) followed by the
 /// group. Errors: missing or mistyped columns, a non-finite `limit` or
-/// coordinate, or two cells at the same grid point of one plot. A plot that
-/// cannot be drawn (every cell of the slice failed, fewer than two speeds
-/// or `y_axis` values) is an SVG holding the title and a note saying why:
-/// a plot never fails a sweep.
-pub fn safety_zone_plots(
+/// coordinate, or two cells at the same grid point of one map.
+pub fn safety_zone_maps(
     cells: &Table,
     statistic: &str,
     y_axis: &str,
     limit: f64,
     title: &str,
-) -> Result<Vec<(String, String)>, AggregateError> {
+) -> Result<Vec<SafetyZoneMap>, AggregateError> {
     cells.validate().map_err(table_err)?;
     if !limit.is_finite() {
         return Err(AggregateError::BadValue {
@@ -1381,30 +1469,12 @@ pub fn safety_zone_plots(
             filled[iy][ix] = true;
             grid[iy][ix] = if z[r].is_finite() { z[r] } else { f64::NAN };
         }
-        let mut stem = format!("zone_{statistic}_{y_short}");
-        let mut group_desc = Vec::new();
-        for ((name, v), &shown) in group_cols.iter().zip(&key).zip(&in_name) {
-            if !shown {
-                continue;
-            }
-            let raw = display_raw(v);
-            if name == "support" || name == "running" {
-                let _ = write!(stem, "_{raw}");
-            } else {
-                let short = name.strip_prefix("axis_").unwrap_or(name);
-                let _ = write!(stem, "_{short}-{raw}");
-            }
-            group_desc.push(match name.as_str() {
-                "support" => match raw.as_str() {
-                    "rigid" => "rigid supports".to_string(),
-                    "lrb" => "LRB supports".to_string(),
-                    s => format!("{s} supports"),
-                },
-                "running" => format!("{raw} running"),
-                _ => format!("{} {}", coord_label(name), display_value(name, v)),
-            });
-        }
-        let stem = sanitize(&stem);
+        let (stem, group_desc) = zone_group_name(
+            &format!("zone_{statistic}_{y_short}"),
+            &group_cols,
+            &key,
+            &in_name,
+        );
         let base = if title.trim().is_empty() {
             stat_desc.clone()
         } else {
@@ -1415,81 +1485,64 @@ pub fn safety_zone_plots(
         } else {
             format!("{base} — {}", group_desc.join(", "))
         };
-        let mut plot = ContourPlot::new(xs.clone(), ys.clone(), grid);
-        plot.title = full_title;
-        plot.x_label = "vehicle speed v (m/s)".into();
-        plot.y_label = coord_header(y_axis);
-        plot.colorbar_label = if unit.is_empty() {
-            stat_desc.clone()
-        } else {
-            format!("{stat_desc} ({unit})")
-        };
-        plot.limit = Some(limit);
-        plot.limit_label = format!("limit {}{unit_sfx}", fmt_num(limit));
-        plot.show_points = true;
-        // A plot never fails a sweep: a slice where every cell failed (or
-        // that cannot be drawn for another reason) becomes a note.
-        let svg = if !plot.z.iter().flatten().any(|v| v.is_finite()) {
-            note_svg(
-                &plot.title,
-                "no data: every cell of this slice failed (diverged or errored), \
-                 so there is no statistic to draw; see samples.parquet (status, reason)",
-            )
-        } else {
-            match plot.to_svg(PLOT_WIDTH, PLOT_HEIGHT) {
-                Ok(svg) => svg,
-                Err(e) => note_svg(&plot.title, &format!("the plot could not be drawn: {e}")),
-            }
-        };
-        out.push((stem, svg));
+        out.push(SafetyZoneMap {
+            stem,
+            title: full_title,
+            xs: xs.clone(),
+            ys: ys.clone(),
+            z: grid,
+            x_label: "vehicle speed v (m/s)".into(),
+            y_label: coord_header(y_axis),
+            colorbar_label: if unit.is_empty() {
+                stat_desc.clone()
+            } else {
+                format!("{stat_desc} ({unit})")
+            },
+            limit,
+            limit_label: format!("limit {}{unit_sfx}", fmt_num(limit)),
+        });
     }
     Ok(out)
+}
+
+/// The file stem (`prefix` + the shown group values, sanitised) and the
+/// title fragments ("rigid supports", "double running", …) of one group of
+/// [`safety_zone_maps`].
+fn zone_group_name(
+    prefix: &str,
+    group_cols: &[String],
+    key: &[Value],
+    in_name: &[bool],
+) -> (String, Vec<String>) {
+    let mut stem = prefix.to_string();
+    let mut group_desc = Vec::new();
+    for ((name, v), &shown) in group_cols.iter().zip(key).zip(in_name) {
+        if !shown {
+            continue;
+        }
+        let raw = display_raw(v);
+        if name == "support" || name == "running" {
+            let _ = write!(stem, "_{raw}");
+        } else {
+            let short = name.strip_prefix("axis_").unwrap_or(name);
+            let _ = write!(stem, "_{short}-{raw}");
+        }
+        group_desc.push(match name.as_str() {
+            "support" => match raw.as_str() {
+                "rigid" => "rigid supports".to_string(),
+                "lrb" => "LRB supports".to_string(),
+                s => format!("{s} supports"),
+            },
+            "running" => format!("{raw} running"),
+            _ => format!("{} {}", coord_label(name), display_value(name, v)),
+        });
+    }
+    (sanitize(&stem), group_desc)
 }
 
 // ---------------------------------------------------------------------------
 // Helpers: columns, values, grouping, labels
 // ---------------------------------------------------------------------------
-
-/// A plot-sized SVG holding only a title and a note, in place of a plot
-/// that cannot be drawn.
-fn note_svg(title: &str, note: &str) -> String {
-    let esc = |s: &str| {
-        s.replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-            .replace('"', "&quot;")
-    };
-    // Wrap the note at about 80 characters.
-    let mut lines: Vec<String> = vec![String::new()];
-    for word in note.split_whitespace() {
-        let last = lines.last_mut().expect("one line");
-        if !last.is_empty() && last.len() + word.len() > 80 {
-            lines.push(word.to_string());
-        } else {
-            if !last.is_empty() {
-                last.push(' ');
-            }
-            last.push_str(word);
-        }
-    }
-    let mut svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLOT_WIDTH}\" height=\"{PLOT_HEIGHT}\" viewBox=\"0 0 {PLOT_WIDTH} {PLOT_HEIGHT}\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"30\" font-family=\"sans-serif\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n",
-        PLOT_WIDTH / 2.0,
-        esc(title)
-    );
-    for (i, l) in lines.iter().enumerate() {
-        let _ = writeln!(
-            svg,
-            "<text x=\"40\" y=\"{}\" font-family=\"sans-serif\" font-size=\"13\" fill=\"#555\">{}</text>",
-            PLOT_HEIGHT / 2.0 + 18.0 * i as f64,
-            esc(l)
-        );
-    }
-    svg.push_str("</svg>\n");
-    svg
-}
 
 /// One value of a coordinate column, totally ordered (floats by
 /// `total_cmp`, −0 folded into +0) so that it can key a map.
@@ -1569,7 +1622,7 @@ fn take(col: &ColumnData, idx: &[usize]) -> ColumnData {
     }
 }
 
-fn table_err(e: crate::io::table::TableError) -> AggregateError {
+fn table_err(e: crate::table::TableError) -> AggregateError {
     AggregateError::BadValue {
         column: "<table>".into(),
         detail: e.to_string(),
@@ -2679,9 +2732,9 @@ mod tests {
     }
 
     #[test]
-    fn zone_plots_per_support_with_missing_point() {
+    fn zone_maps_per_support_with_missing_point() {
         let cells = aggregate_cells(&samples(), &limits(), SafetyRule::P95BelowLimit).unwrap();
-        let plots = safety_zone_plots(
+        let maps = safety_zone_maps(
             &cells,
             "bridge_lat_acc_mps2_p95",
             "wind_mps",
@@ -2689,7 +2742,7 @@ mod tests {
             "Fig. 11",
         )
         .unwrap();
-        let stems: Vec<&str> = plots.iter().map(|(s, _)| s.as_str()).collect();
+        let stems: Vec<&str> = maps.iter().map(|m| m.stem.as_str()).collect();
         assert_eq!(
             stems,
             [
@@ -2697,44 +2750,43 @@ mod tests {
                 "zone_bridge_lat_acc_mps2_p95_wind_rigid_double"
             ]
         );
-        for (stem, svg) in &plots {
-            assert!(svg.starts_with("<svg"), "{stem}");
-            assert!(svg.trim_end().ends_with("</svg>"), "{stem}");
-            assert_eq!(svg.matches("<svg").count(), 1);
-            assert!(svg.contains("limit 1.4 m/s²"), "{stem}");
-            assert!(svg.contains("safe zone"), "{stem}");
-            assert!(svg.contains("vehicle speed v (m/s)"));
-            assert!(svg.contains("Fig. 11"));
-            assert!(!svg.contains("NaN") && !svg.contains("inf"), "{stem}");
-            assert!(!svg.contains("no data"), "complete grid: {stem}");
+        for m in &maps {
+            assert_eq!(m.limit, 1.4);
+            assert_eq!(m.limit_label, "limit 1.4 m/s²", "{}", m.stem);
+            assert_eq!(m.x_label, "vehicle speed v (m/s)");
+            assert!(m.title.starts_with("Fig. 11 — "), "{}", m.title);
+            assert_eq!(m.z.len(), m.ys.len());
+            assert!(m.z.iter().all(|row| row.len() == m.xs.len()));
+            assert!(
+                m.z.iter().flatten().all(|v| v.is_finite()),
+                "complete grid: {}",
+                m.stem
+            );
         }
-        assert!(plots[0].1.contains("LRB supports"));
-        // The rigid map crosses the limit (a₃ from 0.6 to 1.3), so the limit
-        // contour is drawn.
-        assert!(plots[1].1.contains(r#"class="limit""#));
+        assert!(maps[0].title.contains("LRB supports"));
+        // The rigid map crosses the limit (a₃ from 0.6 to 1.3).
+        let rigid = maps[1].z.iter().flatten();
+        assert!(rigid.clone().any(|&v| v < 1.4) && rigid.clone().any(|&v| v > 1.4));
 
-        // Drop rigid / wind / 12 m/s: that grid point becomes a grey cell.
+        // Drop rigid / wind / 12 m/s: that grid point becomes NaN.
         let drop = row_of(&cells, cell_id(0, 1, 2));
         let keep: Vec<usize> = (0..cells.rows()).filter(|&r| r != drop).collect();
         let partial = cells.select_rows(&keep);
-        let plots =
-            safety_zone_plots(&partial, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
-        assert_eq!(plots.len(), 2);
-        assert!(!plots[0].1.contains("no data"), "LRB grid complete");
-        assert!(plots[1].1.contains("no data"), "rigid grid has a hole");
-        assert!(plots[1].1.contains(r#"class="missing""#));
-        assert!(plots[1].1.contains("bridge lateral acceleration, p95"));
-
-        // PGA as y: constant 0 → cannot draw a map: a note instead, never
-        // an error (a plot must not fail a sweep).
-        let notes = safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "pga_g", 1.4, "")
-            .expect("a note, not an error");
+        let maps =
+            safety_zone_maps(&partial, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
+        assert_eq!(maps.len(), 2);
         assert!(
-            notes
-                .iter()
-                .all(|(_, svg)| svg.contains("could not be drawn"))
+            maps[0].z.iter().flatten().all(|v| v.is_finite()),
+            "LRB grid complete"
         );
-        // Every cell of a slice failed: a "no data" note.
+        assert_eq!(maps[1].z.iter().flatten().filter(|v| v.is_nan()).count(), 1);
+        assert!(
+            maps[1]
+                .title
+                .starts_with("bridge lateral acceleration, p95")
+        );
+
+        // Every cell of a slice failed: maps without data (drawn as notes).
         let mut failed = cells.clone();
         if let Some(ColumnData::F64(v)) = failed
             .columns
@@ -2744,31 +2796,31 @@ mod tests {
         {
             v.iter_mut().for_each(|x| *x = f64::NAN);
         }
-        let notes = safety_zone_plots(&failed, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "")
-            .expect("notes");
-        assert_eq!(notes.len(), 2);
-        assert!(
-            notes
-                .iter()
-                .all(|(_, svg)| svg.contains("every cell of this slice failed"))
-        );
+        let maps =
+            safety_zone_maps(&failed, "bridge_lat_acc_mps2_p95", "wind_mps", 1.4, "").unwrap();
+        assert_eq!(maps.len(), 2);
+        assert!(maps.iter().all(|m| !m.has_data()));
         // Unknown statistic / axis.
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_p95", "wind_mps", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_p95", "wind_mps", 1.4, ""),
             Err(AggregateError::MissingColumn(_))
         ));
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "axis_gust", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "axis_gust", 1.4, ""),
             Err(AggregateError::MissingColumn(_))
         ));
         assert!(matches!(
-            safety_zone_plots(&cells, "bridge_lat_acc_mps2_p95", "speed_mps", 1.4, ""),
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "speed_mps", 1.4, ""),
+            Err(AggregateError::BadValue { .. })
+        ));
+        assert!(matches!(
+            safety_zone_maps(&cells, "bridge_lat_acc_mps2_p95", "wind_mps", f64::NAN, ""),
             Err(AggregateError::BadValue { .. })
         ));
     }
 
     #[test]
-    fn zone_plots_split_by_varying_extra_coordinate() {
+    fn zone_maps_split_by_varying_extra_coordinate() {
         // Two PGA levels in the table: one plot per (support, running, PGA),
         // the PGA in the name.
         let cells = aggregate_cells(&samples(), &limits(), SafetyRule::P95BelowLimit).unwrap();
@@ -2781,9 +2833,9 @@ mod tests {
         }
         let mut both = cells.clone();
         both.append(&more).unwrap();
-        let plots =
-            safety_zone_plots(&both, "vehicle_lat_acc_mps2_max", "wind_mps", 4.903325, "").unwrap();
-        let stems: Vec<&str> = plots.iter().map(|(s, _)| s.as_str()).collect();
+        let maps =
+            safety_zone_maps(&both, "vehicle_lat_acc_mps2_max", "wind_mps", 4.903325, "").unwrap();
+        let stems: Vec<&str> = maps.iter().map(|m| m.stem.as_str()).collect();
         assert_eq!(
             stems,
             [
@@ -2793,7 +2845,7 @@ mod tests {
                 "zone_vehicle_lat_acc_mps2_max_wind_rigid_double_pga_g-0.1",
             ]
         );
-        assert!(plots[1].1.contains("PGA 0.1 g"));
+        assert!(maps[1].title.contains("PGA 0.1 g"), "{}", maps[1].title);
         // And the speed-limit table splits by PGA too.
         assert_eq!(speed_limit_table(&both).unwrap().rows(), 8);
     }
