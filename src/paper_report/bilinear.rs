@@ -3,7 +3,6 @@
 //! on bilinear hysteretic ones (docs/DESIGN.md §3.1). Every figure is read
 //! from the four committed sweeps at generation time.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{SweepResults, load_results, num, opt_speed, s3, speed_limit};
@@ -92,7 +91,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
     ] {
         let (l, b) = (res.join(lin), res.join(bil));
         if !l.join("cells.parquet").exists() || !b.join("cells.parquet").exists() {
-            let _ = writeln!(
+            md!(
                 w,
                 "- The {what} comparison needs `results/{lin}` and `results/{bil}`; one is not \
                  committed.\n"
@@ -107,7 +106,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             bilinear: load_results(&b)?,
         });
     }
-    let _ = writeln!(
+    md!(
         w,
         "The paper grids run the lead-rubber bearings equivalent-linear at D = 20 mm (as the \
          paper did); `grids/bilinear_wind.toml` and `grids/bilinear_seismic.toml` are the same \
@@ -118,14 +117,14 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
          strain); the paper grids, like the paper, only report it. Safe shares are point \
          verdicts (p95 below every limit).\n"
     );
-    let _ = writeln!(
+    md!(
         w,
         "| grid | safe cells rigid | safe cells LRB, equivalent-linear | safe cells LRB, \
          bilinear | largest bearing deformation, equivalent-linear / bilinear (mm) |\n\
          |---|---|---|---|---|"
     );
     for p in &pairs {
-        let _ = writeln!(
+        md!(
             w,
             "| {} | {:.0} % | {:.0} % | {:.0} % | {} / {} |",
             p.what,
@@ -136,16 +135,17 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             s3(1e3 * max_bearing(&p.bilinear)?),
         );
     }
-    let _ = writeln!(w);
+    md!(w);
     let mut lower_acc = Vec::new();
     for p in &pairs {
-        let _ = writeln!(
+        md!(
             w,
             "**{}.** Per {}: LRB/rigid of the largest cell-mean bridge lateral acceleration over \
              the speeds, and the speed limits (highest speed up to which every cell is safe, m/s).\n",
-            p.what, p.unit
+            p.what,
+            p.unit
         );
-        let _ = writeln!(
+        md!(
             w,
             "| {} | LRB/rigid equivalent-linear | LRB/rigid bilinear | limit rigid | limit LRB \
              equivalent-linear | limit LRB bilinear |\n|---|---|---|---|---|---|",
@@ -157,7 +157,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             let rl = peak_mean(&p.linear, p.axis, a, "lrb", ind)? / rigid;
             let rb = peak_mean(&p.bilinear, p.axis, a, "lrb", ind)? / rigid;
             lower_acc.push((p.what, rl < 1.0, rb < 1.0));
-            let _ = writeln!(
+            md!(
                 w,
                 "| {} | {} | {} | {} | {} | {} |",
                 num(a),
@@ -168,10 +168,10 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
                 opt_speed(limit_speed(&p.bilinear, p.axis, a, "lrb")?),
             );
         }
-        let _ = writeln!(w);
+        md!(w);
     }
     // The paper's LRB findings (§6), judged under each bearing model.
-    let _ = writeln!(
+    md!(
         w,
         "Which of the paper's LRB findings vbcv reproduces (§6: LRB lowers the accelerations, \
          enlarges the safe zones and raises the speed limits by PGA):\n"
@@ -187,7 +187,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             lower_acc.iter().filter(|x| x.0 == p.what && f(x)).count()
         };
         let n = count(&|_| true);
-        let _ = writeln!(
+        md!(
             w,
             "- {}: lower LRB bridge lateral acceleration at {}/{n} {} values equivalent-linear, \
              {}/{n} bilinear; larger LRB safe zone: equivalent-linear {}, bilinear {}.",
@@ -209,13 +209,16 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             raised.1 += usize::from(l > r);
             raised.2 += usize::from(b > r);
         }
-        let _ = writeln!(
+        md!(
             w,
             "- seismic speed limits: LRB above rigid at {}/{} PGA values equivalent-linear, \
              {}/{} bilinear.",
-            raised.1, raised.0, raised.2, raised.0
+            raised.1,
+            raised.0,
+            raised.2,
+            raised.0
         );
     }
-    let _ = writeln!(w);
+    md!(w);
     Ok(())
 }

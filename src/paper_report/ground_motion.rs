@@ -5,7 +5,6 @@
 //! (docs/DESIGN.md §4.4). Every figure is read from the two sweep folders at
 //! generation time.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{SweepResults, load_results, num, opt_speed, s3, speed_limit};
@@ -98,7 +97,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
     let res = root.join("results");
     let (e, s) = (res.join("paper_seismic"), res.join("synthetic_seismic"));
     if !e.join("cells.parquet").exists() || !s.join("cells.parquet").exists() {
-        let _ = writeln!(
+        md!(
             w,
             "The comparison needs `results/paper_seismic` and `results/synthetic_seismic` \
              (`vbcv sweep grids/synthetic_seismic.toml --out results/synthetic_seismic`); one is \
@@ -111,7 +110,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
         Some(ColumnData::Str(v)) => v.iter().filter(|r| r.as_str() == "synthetic").count(),
         _ => 0,
     };
-    let _ = writeln!(
+    md!(
         w,
         "The paper runs every seismic case on one record, El Centro 1940, so its zones carry no \
          record-to-record variability. `grids/synthetic_seismic.toml` is `paper_seismic` with a \
@@ -125,7 +124,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
         syn.samples.rows(),
         syn.manifest["samples_per_cell"]
     );
-    let _ = writeln!(
+    md!(
         w,
         "| motion | support | cells | point-safe | decided safe / unsafe / undecided | median CoV \
          bridge lat. acc. | median CoV vehicle lat. acc. |\n|---|---|---|---|---|---|---|"
@@ -133,7 +132,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
     for (name, r) in [("El Centro", &elc), ("synthetic", &syn)] {
         for sup in ["rigid", "lrb"] {
             let (n, v, point) = verdict_counts(r, sup)?;
-            let _ = writeln!(
+            md!(
                 w,
                 "| {name} | {} | {n} | {point} | {} / {} / {} | {} | {} |",
                 super::support_name(sup),
@@ -145,14 +144,14 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
             );
         }
     }
-    let _ = writeln!(
+    md!(
         w,
         "\nPer PGA: the largest cell p95 of the bridge lateral acceleration over the speeds, and \
          the speed limits (highest tested speed up to which every cell is safe, m/s; \"all\" by \
          every indicator, \"acc.\" by the two lateral accelerations of Figs. 13–14; \"none\" = \
          even 4 m/s is unsafe).\n"
     );
-    let _ = writeln!(
+    md!(
         w,
         "| PGA | support | bridge lat. acc. p95 El Centro | synthetic | limit all El Centro | \
          synthetic | limit acc. El Centro | synthetic |\n|---|---|---|---|---|---|---|---|"
@@ -175,7 +174,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
                 std::cmp::Ordering::Equal => 1,
                 std::cmp::Ordering::Greater => 2,
             }] += 1;
-            let _ = writeln!(
+            md!(
                 w,
                 "| {} | {} | {} | {} | {} | {} | {} | {} |",
                 num(a),
@@ -189,7 +188,7 @@ pub(super) fn ground_motion_section(w: &mut String, root: &Path) -> Result<()> {
             );
         }
     }
-    let _ = writeln!(
+    md!(
         w,
         "\nWith synthetic motions the acceleration speed limit is lower at {} of {} (PGA, support) \
          rows, equal at {} and higher at {}. LRB/rigid of the largest bridge lateral \
