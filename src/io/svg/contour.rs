@@ -428,11 +428,45 @@ impl ContourPlot {
             return Err(PlotError::NonFinite(format!("limit = {l}")));
         }
         let b = self.boundaries(&g)?;
-        let nb = b.len() - 1;
-        let (w, h) = (width, height);
-        let (nx, ny) = (g.x.len(), g.y.len());
+        let lay = self.layout(&g, &b, width, height)?;
+        let fr = lay.fr;
+        let px: Vec<f64> = g.x.iter().map(|&v| fr.px(lay.xa.frac(v), 0.0).0).collect();
+        let py: Vec<f64> = g.y.iter().map(|&v| fr.px(0.0, lay.ya.frac(v)).1).collect();
+        let to_px = |p: Pt| fr.px(lay.xa.frac(p.0), lay.ya.frac(p.1));
+        let fills = self.fill_cells(&g, &b, &px, &py);
 
-        // ---- layout
+        let mut out = String::new();
+        svg_open(&mut out, width, height);
+        draw_fills(&mut out, &fills);
+        self.draw_iso_lines(&mut out, &g, &b, to_px);
+        let limit_pts = self.draw_limit(&mut out, &g, &fills.safe_d, to_px);
+        if self.show_points {
+            draw_points(&mut out, &g, &px, &py);
+        }
+        draw_axes(&mut out, fr, &lay.xa, &lay.ya, false);
+        if self.limit.is_some() {
+            draw_safe_label(&mut out, fr, &fills, &limit_pts);
+        }
+        self.draw_colorbar(&mut out, &lay, &b);
+        if lay.key_h > 0.0 {
+            self.draw_key(&mut out, fr, g.missing);
+        }
+        draw_labels(
+            &mut out,
+            fr,
+            (width, height),
+            [&self.title, &self.x_label, &self.y_label],
+            lay.title_font,
+        );
+        out.push_str("</svg>\n");
+        Ok(out)
+    }
+
+    /// Margins, frame and axes: the title and key row on top, the colour
+    /// bar and its labels on the right.
+    fn layout(&self, g: &Grid, b: &[f64], w: f64, h: f64) -> Result<Layout, PlotError> {
+        let nb = b.len() - 1;
+        let (nx, ny) = (g.x.len(), g.y.len());
         let title_font = if w < 420.0 { 13.0 } else { FONT_TITLE };
         let key_h = if self.limit.is_some() || g.missing {
             22.0
@@ -478,17 +512,29 @@ impl ContourPlot {
             )));
         }
         let xa = build_axis(g.x[0], g.x[nx - 1], false, pw, 75.0, true);
-        let fr = Frame {
-            left,
-            top,
-            w: pw,
-            h: ph,
-        };
-        let px: Vec<f64> = g.x.iter().map(|&v| fr.px(xa.frac(v), 0.0).0).collect();
-        let py: Vec<f64> = g.y.iter().map(|&v| fr.px(0.0, ya.frac(v)).1).collect();
-        let to_px = |p: Pt| fr.px(xa.frac(p.0), ya.frac(p.1));
+        Ok(Layout {
+            fr: Frame {
+                left,
+                top,
+                w: pw,
+                h: ph,
+            },
+            xa,
+            ya,
+            cba,
+            title_font,
+            key_h,
+            bar_w,
+            cb_label_w,
+            limit_text,
+        })
+    }
 
-        // ---- filled bands, missing cells, safe zone
+    /// The filled bands, missing cells and safe zone of every grid cell as
+    /// path data, uniform runs of cells merged into rectangles.
+    fn fill_cells(&self, g: &Grid, b: &[f64], px: &[f64], py: &[f64]) -> Fills {
+        let nb = b.len() - 1;
+        let (nx, ny) = (g.x.len(), g.y.len());
         let band_of = |v: f64| b[1..nb].partition_point(|&t| t <= v);
         let mut band_d = vec![String::new(); nb];
         let mut missing_d = String::new();
@@ -589,36 +635,24 @@ impl ContourPlot {
                 i = e;
             }
         }
+        Fills {
+            band_d,
+            missing_d,
+            safe_d,
+            safe_cells,
+            boundary_cells,
+        }
+    }
 
-        let mut out = String::new();
-        svg_open(&mut out, w, h);
-        w!(
-            out,
-            r#"<defs><pattern id="hatch" patternUnits="userSpaceOnUse" width="7" height="7" patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="7" stroke="white" stroke-width="1.6" stroke-opacity="0.75"/></pattern></defs>"#
-        );
-        out.push('\n');
-        if !missing_d.is_empty() {
-            w!(
-                out,
-                r#"<path class="missing" fill="{0}" stroke="{0}" stroke-width="0.5" d="{1}"/>"#,
-                MISSING_COLOUR,
-                missing_d
-            );
-            out.push('\n');
-        }
-        let band_colour = |k: usize| viridis((k as f64 + 0.5) / nb as f64);
-        for (k, d) in band_d.iter().enumerate() {
-            if !d.is_empty() {
-                w!(
-                    out,
-                    r#"<path class="band" fill="{0}" stroke="{0}" stroke-width="0.5" stroke-linejoin="round" d="{1}"/>"#,
-                    band_colour(k),
-                    d
-                );
-                out.push('\n');
-            }
-        }
-        // Thin iso-lines at the band boundaries.
+    /// Thin iso-lines at the band boundaries other than the limit.
+    fn draw_iso_lines(
+        &self,
+        out: &mut String,
+        g: &Grid,
+        b: &[f64],
+        to_px: impl Fn(Pt) -> Pt + Copy,
+    ) {
+        let nb = b.len() - 1;
         let mut iso_d = String::new();
         for &lv in &b[1..nb] {
             if self.limit.is_some_and(|l| l == lv) {
@@ -635,7 +669,17 @@ impl ContourPlot {
             );
             out.push('\n');
         }
-        // Safe zone hatch and limit contour.
+    }
+
+    /// The safe-zone hatch and the limit contour (white halo under a thick
+    /// line); returns the limit contour's points in px.
+    fn draw_limit(
+        &self,
+        out: &mut String,
+        g: &Grid,
+        safe_d: &str,
+        to_px: impl Fn(Pt) -> Pt + Copy,
+    ) -> Vec<Pt> {
         let mut limit_pts: Vec<Pt> = Vec::new();
         if let Some(l) = self.limit {
             if !safe_d.is_empty() {
@@ -669,91 +713,15 @@ impl ContourPlot {
                 out.push('\n');
             }
         }
-        // Grid points.
-        if self.show_points {
-            let (mut dots, mut holes) = (String::new(), String::new());
-            for (j, row) in g.z.iter().enumerate() {
-                for (i, v) in row.iter().enumerate() {
-                    if v.is_nan() {
-                        circle_path(&mut holes, px[i], py[j], 2.0);
-                    } else {
-                        circle_path(&mut dots, px[i], py[j], 1.6);
-                    }
-                }
-            }
-            w!(
-                out,
-                r#"<path class="points" fill="black" fill-opacity="0.7" d="{}"/>"#,
-                dots
-            );
-            if !holes.is_empty() {
-                w!(
-                    out,
-                    r##"<path class="points-missing" fill="none" stroke="#333" d="{}"/>"##,
-                    holes
-                );
-            }
-            out.push('\n');
-        }
+        limit_pts
+    }
 
-        draw_axes(&mut out, fr, &xa, &ya, false);
-
-        // "safe zone" label at the safe spot farthest from the boundary.
-        if self.limit.is_some() {
-            let label = "safe zone";
-            let lf = 13.0;
-            let hw = text_width(label, lf) / 2.0 + 6.0;
-            let hh = lf / 2.0 + 4.0;
-            let mut candidates = safe_cells.clone();
-            if candidates.is_empty() {
-                // No fully safe cell: fall back to safe spots on the limit contour side.
-                candidates = limit_pts.clone();
-            }
-            let stride_c = candidates.len() / 600 + 1;
-            let mut obstacles: Vec<Pt> = boundary_cells.clone();
-            obstacles.extend(limit_pts.iter().copied());
-            let stride_o = obstacles.len() / 3000 + 1;
-            let mut best: Option<(f64, Pt)> = None;
-            for c in candidates.iter().step_by(stride_c) {
-                let mut s = ((c.0 - fr.left) / hw)
-                    .min((fr.right() - c.0) / hw)
-                    .min((c.1 - fr.top) / hh)
-                    .min((fr.bottom() - c.1) / hh);
-                for o in obstacles.iter().step_by(stride_o) {
-                    let d = ((c.0 - o.0).abs() / hw).max((c.1 - o.1).abs() / hh);
-                    s = s.min(d);
-                }
-                if best.is_none_or(|(bs, _)| s > bs) {
-                    best = Some((s, *c));
-                }
-            }
-            if let Some((_, c)) = best {
-                let (cx, cy) = (
-                    c.0.clamp(fr.left + hw, fr.right() - hw),
-                    c.1.clamp(fr.top + hh, fr.bottom() - hh),
-                );
-                w!(
-                    out,
-                    r#"<rect x="{}" y="{}" width="{}" height="{}" rx="3" fill="white" fill-opacity="0.85"/>"#,
-                    P(cx - hw + 2.0),
-                    P(cy - hh + 2.0),
-                    P(2.0 * hw - 4.0),
-                    P(2.0 * hh - 4.0)
-                );
-                text(
-                    &mut out,
-                    cx,
-                    cy + 0.35 * lf,
-                    lf,
-                    "middle",
-                    label,
-                    r##" font-weight="bold" fill="#222""##,
-                );
-                out.push('\n');
-            }
-        }
-
-        // ---- colour bar
+    /// The colour bar: one rectangle per band, ticks, the limit marked on
+    /// it, and its label.
+    fn draw_colorbar(&self, out: &mut String, lay: &Layout, b: &[f64]) {
+        let nb = b.len() - 1;
+        let (fr, bar_w, cba) = (lay.fr, lay.bar_w, &lay.cba);
+        let (limit_text, cb_label_w) = (&lay.limit_text, lay.cb_label_w);
         let cb_x = fr.right() + 16.0;
         let cb_y = |v: f64| fr.bottom() - (v - b[0]) / (b[nb] - b[0]) * fr.h;
         out.push_str(r#"<g class="colorbar">"#);
@@ -766,7 +734,7 @@ impl ContourPlot {
                 P(y0),
                 P(bar_w),
                 P((y1 - y0).max(0.0)),
-                band_colour(k)
+                band_colour(k, nb)
             );
         }
         w!(
@@ -791,7 +759,7 @@ impl ContourPlot {
                 continue;
             }
             text(
-                &mut out,
+                out,
                 cb_x + bar_w + 6.0,
                 y + 0.35 * FONT_TICK,
                 FONT_TICK,
@@ -810,7 +778,7 @@ impl ContourPlot {
                 LIMIT_COLOUR
             );
             text(
-                &mut out,
+                out,
                 cb_x + bar_w + 6.0,
                 ly + 0.35 * FONT_TICK,
                 FONT_TICK,
@@ -831,77 +799,220 @@ impl ContourPlot {
             );
         }
         out.push_str("</g>\n");
+    }
 
-        // ---- key row above the plot: limit line, safe zone, missing data.
-        if key_h > 0.0 {
-            let kf = 11.0;
-            let ky = fr.top - 8.0;
-            let mut items: Vec<(&str, String)> = Vec::new();
-            if let Some(l) = self.limit {
-                let lab = if self.limit_label.is_empty() {
-                    format!("limit = {}", fmt_general(l))
-                } else {
-                    self.limit_label.clone()
-                };
-                items.push(("limit", lab));
-                items.push(("safe", "safe zone (below limit)".to_string()));
-            }
-            if g.missing {
-                items.push(("missing", "no data".to_string()));
-            }
-            let total: f64 = items
-                .iter()
-                .map(|(_, t)| 26.0 + text_width(t, kf) + 10.0)
-                .sum();
-            let mut x = (fr.right() - total).max(fr.left);
-            out.push_str(r#"<g class="key">"#);
-            for (kind, t) in &items {
-                match *kind {
-                    "limit" => w!(
+    /// The key row above the plot: limit line, safe zone, missing data.
+    fn draw_key(&self, out: &mut String, fr: Frame, missing: bool) {
+        let kf = 11.0;
+        let ky = fr.top - 8.0;
+        let mut items: Vec<(&str, String)> = Vec::new();
+        if let Some(l) = self.limit {
+            let lab = if self.limit_label.is_empty() {
+                format!("limit = {}", fmt_general(l))
+            } else {
+                self.limit_label.clone()
+            };
+            items.push(("limit", lab));
+            items.push(("safe", "safe zone (below limit)".to_string()));
+        }
+        if missing {
+            items.push(("missing", "no data".to_string()));
+        }
+        let total: f64 = items
+            .iter()
+            .map(|(_, t)| 26.0 + text_width(t, kf) + 10.0)
+            .sum();
+        let mut x = (fr.right() - total).max(fr.left);
+        out.push_str(r#"<g class="key">"#);
+        for (kind, t) in &items {
+            match *kind {
+                "limit" => w!(
+                    out,
+                    r#"<line x1="{0}" y1="{2}" x2="{1}" y2="{2}" stroke="{3}" stroke-width="2.6"/>"#,
+                    P(x),
+                    P(x + 20.0),
+                    P(ky - 0.35 * kf),
+                    LIMIT_COLOUR
+                ),
+                "safe" => {
+                    w!(
                         out,
-                        r#"<line x1="{0}" y1="{2}" x2="{1}" y2="{2}" stroke="{3}" stroke-width="2.6"/>"#,
-                        P(x),
-                        P(x + 20.0),
-                        P(ky - 0.35 * kf),
-                        LIMIT_COLOUR
-                    ),
-                    "safe" => {
-                        w!(
-                            out,
-                            r#"<rect x="{}" y="{}" width="20" height="11" fill="{}"/>"#,
-                            P(x),
-                            P(ky - 10.0),
-                            viridis(0.15)
-                        );
-                        w!(
-                            out,
-                            r#"<rect x="{}" y="{}" width="20" height="11" fill="url(#hatch)" stroke="black" stroke-width="0.5"/>"#,
-                            P(x),
-                            P(ky - 10.0)
-                        );
-                    }
-                    _ => w!(
-                        out,
-                        r#"<rect x="{}" y="{}" width="20" height="11" fill="{}" stroke="black" stroke-width="0.5"/>"#,
+                        r#"<rect x="{}" y="{}" width="20" height="11" fill="{}"/>"#,
                         P(x),
                         P(ky - 10.0),
-                        MISSING_COLOUR
-                    ),
+                        viridis(0.15)
+                    );
+                    w!(
+                        out,
+                        r#"<rect x="{}" y="{}" width="20" height="11" fill="url(#hatch)" stroke="black" stroke-width="0.5"/>"#,
+                        P(x),
+                        P(ky - 10.0)
+                    );
                 }
-                text(&mut out, x + 26.0, ky, kf, "start", &esc(t), "");
-                x += 26.0 + text_width(t, kf) + 10.0;
+                _ => w!(
+                    out,
+                    r#"<rect x="{}" y="{}" width="20" height="11" fill="{}" stroke="black" stroke-width="0.5"/>"#,
+                    P(x),
+                    P(ky - 10.0),
+                    MISSING_COLOUR
+                ),
             }
-            out.push_str("</g>\n");
+            text(out, x + 26.0, ky, kf, "start", &esc(t), "");
+            x += 26.0 + text_width(t, kf) + 10.0;
         }
+        out.push_str("</g>\n");
+    }
+}
 
-        draw_labels(
-            &mut out,
-            fr,
-            (w, h),
-            [&self.title, &self.x_label, &self.y_label],
-            title_font,
+/// Pixel layout of a contour plot.
+struct Layout {
+    /// The plot frame.
+    fr: Frame,
+    /// The x axis.
+    xa: Axis,
+    /// The y axis.
+    ya: Axis,
+    /// The colour-bar axis over the band boundaries.
+    cba: Axis,
+    /// Title font size (px).
+    title_font: f64,
+    /// Height of the key row above the frame (px; 0 = no key).
+    key_h: f64,
+    /// Width of the colour bar (px).
+    bar_w: f64,
+    /// Widest colour-bar tick or limit label (px).
+    cb_label_w: f64,
+    /// The limit as colour-bar text.
+    limit_text: Option<String>,
+}
+
+/// The filled areas of a contour plot as SVG path data.
+struct Fills {
+    /// One path per band.
+    band_d: Vec<String>,
+    /// Cells with a NaN corner.
+    missing_d: String,
+    /// The safe side of the limit.
+    safe_d: String,
+    /// Centres of the fully safe cells (px).
+    safe_cells: Vec<Pt>,
+    /// Centres of the cells the limit crosses and of the missing cells (px).
+    boundary_cells: Vec<Pt>,
+}
+
+/// The colour of band `k` of `nb`.
+fn band_colour(k: usize, nb: usize) -> String {
+    viridis((k as f64 + 0.5) / nb as f64)
+}
+
+/// The hatch pattern, the missing cells and the bands.
+fn draw_fills(out: &mut String, f: &Fills) {
+    let nb = f.band_d.len();
+    w!(
+        out,
+        r#"<defs><pattern id="hatch" patternUnits="userSpaceOnUse" width="7" height="7" patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="7" stroke="white" stroke-width="1.6" stroke-opacity="0.75"/></pattern></defs>"#
+    );
+    out.push('\n');
+    if !f.missing_d.is_empty() {
+        w!(
+            out,
+            r#"<path class="missing" fill="{0}" stroke="{0}" stroke-width="0.5" d="{1}"/>"#,
+            MISSING_COLOUR,
+            f.missing_d
         );
-        out.push_str("</svg>\n");
-        Ok(out)
+        out.push('\n');
+    }
+    for (k, d) in f.band_d.iter().enumerate() {
+        if !d.is_empty() {
+            w!(
+                out,
+                r#"<path class="band" fill="{0}" stroke="{0}" stroke-width="0.5" stroke-linejoin="round" d="{1}"/>"#,
+                band_colour(k, nb),
+                d
+            );
+            out.push('\n');
+        }
+    }
+}
+
+/// A dot at every grid point, a ring where the value is missing.
+fn draw_points(out: &mut String, g: &Grid, px: &[f64], py: &[f64]) {
+    let (mut dots, mut holes) = (String::new(), String::new());
+    for (j, row) in g.z.iter().enumerate() {
+        for (i, v) in row.iter().enumerate() {
+            if v.is_nan() {
+                circle_path(&mut holes, px[i], py[j], 2.0);
+            } else {
+                circle_path(&mut dots, px[i], py[j], 1.6);
+            }
+        }
+    }
+    w!(
+        out,
+        r#"<path class="points" fill="black" fill-opacity="0.7" d="{}"/>"#,
+        dots
+    );
+    if !holes.is_empty() {
+        w!(
+            out,
+            r##"<path class="points-missing" fill="none" stroke="#333" d="{}"/>"##,
+            holes
+        );
+    }
+    out.push('\n');
+}
+
+/// "safe zone" label at the safe spot farthest from the boundary.
+fn draw_safe_label(out: &mut String, fr: Frame, f: &Fills, limit_pts: &[Pt]) {
+    let label = "safe zone";
+    let lf = 13.0;
+    let hw = text_width(label, lf) / 2.0 + 6.0;
+    let hh = lf / 2.0 + 4.0;
+    let mut candidates = f.safe_cells.clone();
+    if candidates.is_empty() {
+        // No fully safe cell: fall back to safe spots on the limit contour side.
+        candidates = limit_pts.to_vec();
+    }
+    let stride_c = candidates.len() / 600 + 1;
+    let mut obstacles: Vec<Pt> = f.boundary_cells.clone();
+    obstacles.extend(limit_pts.iter().copied());
+    let stride_o = obstacles.len() / 3000 + 1;
+    let mut best: Option<(f64, Pt)> = None;
+    for c in candidates.iter().step_by(stride_c) {
+        let mut s = ((c.0 - fr.left) / hw)
+            .min((fr.right() - c.0) / hw)
+            .min((c.1 - fr.top) / hh)
+            .min((fr.bottom() - c.1) / hh);
+        for o in obstacles.iter().step_by(stride_o) {
+            let d = ((c.0 - o.0).abs() / hw).max((c.1 - o.1).abs() / hh);
+            s = s.min(d);
+        }
+        if best.is_none_or(|(bs, _)| s > bs) {
+            best = Some((s, *c));
+        }
+    }
+    if let Some((_, c)) = best {
+        let (cx, cy) = (
+            c.0.clamp(fr.left + hw, fr.right() - hw),
+            c.1.clamp(fr.top + hh, fr.bottom() - hh),
+        );
+        w!(
+            out,
+            r#"<rect x="{}" y="{}" width="{}" height="{}" rx="3" fill="white" fill-opacity="0.85"/>"#,
+            P(cx - hw + 2.0),
+            P(cy - hh + 2.0),
+            P(2.0 * hw - 4.0),
+            P(2.0 * hh - 4.0)
+        );
+        text(
+            out,
+            cx,
+            cy + 0.35 * lf,
+            lf,
+            "middle",
+            label,
+            r##" font-weight="bold" fill="#222""##,
+        );
+        out.push('\n');
     }
 }
