@@ -237,12 +237,13 @@ impl LinePlot {
     }
 
     /// Render the plot body (no `<svg>` wrapper) into a `w` × `h` box at the
-    /// origin.
+    /// origin: layout, legend placement, then frame/axes, series, reference
+    /// lines, legend and labels.
     fn render(&self, out: &mut String, w: f64, h: f64) -> Result<(), PlotError> {
         check_size(w, h)?;
         let (prepared, xb, yb) = self.prepare()?;
         let markers = self.series.iter().any(|s| s.style == LineStyle::Markers);
-        let (xlo, xhi) = axis_range(
+        let xr = axis_range(
             self.x_range,
             xb,
             self.log_x,
@@ -266,62 +267,11 @@ impl LinePlot {
         }
         let ya = build_axis(ylo, yhi, self.log_y, ph, 45.0, false);
         let left = left_margin(&self.y_label, &ya);
-
-        // Legend entries and size.
-        let legend_font = 11.0;
-        let max_text = (w - left - 70.0).max(30.0);
-        let entries: Vec<(usize, &Series, String)> = self
-            .series
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| !s.label.is_empty())
-            .map(|(i, s)| (i, s, truncate(&s.label, legend_font, max_text)))
-            .collect();
-        let row_h = 16.0;
-        let lw = 44.0
-            + entries
-                .iter()
-                .map(|(_, _, t)| text_width(t, legend_font))
-                .fold(0.0, f64::max);
-        let lh = 6.0 + row_h * entries.len() as f64;
-
-        let layout = |right_extra: f64| -> Result<(Frame, Axis), PlotError> {
-            let mut right = 14.0 + right_extra;
-            let mut res = None;
-            for _ in 0..2 {
-                let pw = w - left - right;
-                if pw < 20.0 {
-                    return Err(PlotError::InvalidSize(format!(
-                        "width {w} px leaves no room for the plot"
-                    )));
-                }
-                let xa = build_axis(xlo, xhi, self.log_x, pw, 75.0, true);
-                // The last tick label may stick out to the right of the frame.
-                let overhang = match (xa.ticks.last(), xa.labels.last()) {
-                    (Some(&t), Some(l)) => {
-                        (l.em * FONT_TICK / 2.0 - (1.0 - xa.frac(t)) * pw + 4.0).max(0.0)
-                    }
-                    _ => 0.0,
-                };
-                let fr = Frame {
-                    left,
-                    top,
-                    w: pw,
-                    h: ph,
-                };
-                let need = 14.0f64.max(overhang) + right_extra;
-                res = Some((fr, xa));
-                if need <= right + 0.5 {
-                    break;
-                }
-                right = need;
-            }
-            res.ok_or_else(|| PlotError::InvalidSize("layout failed".into()))
-        };
+        let legend = self.legend(w, left);
+        let layout = |right_extra: f64| self.frame_layout(w, (left, top, ph), xr, right_extra);
 
         let (mut fr, mut xa) = layout(0.0)?;
         // Series in normalised plot coordinates, clipped to the frame.
-        let clip_rect = (-0.002, -0.002, 1.002, 1.002);
         let to_frac = |xa: &Axis, p: &Prepared| -> Vec<Option<Pt>> {
             p.pts
                 .iter()
@@ -332,108 +282,225 @@ impl LinePlot {
 
         // Legend placement: a corner with no data under it, else outside.
         let mut legend_at: Option<(f64, f64)> = None;
-        if !entries.is_empty() {
-            let ref_boxes = self.reference_boxes(fr, &xa, &ya);
-            let collides = |fr: Frame, fracs: &[Vec<Option<Pt>>], bx: (f64, f64, f64, f64)| {
-                // bx in px -> fractions
-                let fx0 = (bx.0 - fr.left) / fr.w;
-                let fx1 = (bx.2 - fr.left) / fr.w;
-                let fy0 = 1.0 - (bx.3 - fr.top) / fr.h;
-                let fy1 = 1.0 - (bx.1 - fr.top) / fr.h;
-                let rect = (fx0, fy0, fx1, fy1);
-                let mut n = 0usize;
-                for (s, f) in self.series.iter().zip(fracs) {
-                    if s.style == LineStyle::Markers {
-                        let mx = 4.0 / fr.w;
-                        let my = 4.0 / fr.h;
-                        n += f
-                            .iter()
-                            .flatten()
-                            .filter(|p| {
-                                p.0 > fx0 - mx && p.0 < fx1 + mx && p.1 > fy0 - my && p.1 < fy1 + my
-                            })
-                            .count();
-                    } else {
-                        let mut prev: Option<Pt> = None;
-                        for q in f {
-                            let hit = match (prev, *q) {
-                                (Some(a), Some(b)) => clip_segment(a, b, rect).is_some(),
-                                (None, Some(b)) => {
-                                    b.0 >= fx0 && b.0 <= fx1 && b.1 >= fy0 && b.1 <= fy1
-                                }
-                                _ => false,
-                            };
-                            n += usize::from(hit);
-                            prev = *q;
-                        }
+        if !legend.entries.is_empty() {
+            legend_at = Some(
+                match self.legend_spot(fr, &xa, &ya, &fracs, &legend, (w, left)) {
+                    LegendSpot::At(x, y) => (x, y),
+                    LegendSpot::OutsideRight => {
+                        let (f2, x2) = layout(legend.w + 10.0)?;
+                        fr = f2;
+                        xa = x2;
+                        fracs = prepared.iter().map(|p| to_frac(&xa, p)).collect();
+                        (fr.right() + 10.0, fr.top)
                     }
-                }
-                n += ref_boxes.iter().filter(|r| rects_overlap(**r, bx)).count();
-                n
-            };
-            // Candidate positions on a grid: corners first, then positions
-            // along the frame edges, then interior ones; top and right first.
-            let m = 6.0;
-            let (ni, nj) = (6usize, 8usize);
-            let mut cands: Vec<(usize, usize, usize)> = Vec::new();
-            for j in 0..nj {
-                for i in 0..ni {
-                    let ei = i == 0 || i == ni - 1;
-                    let ej = j == 0 || j == nj - 1;
-                    let prio = match (ei, ej) {
-                        (true, true) => 0,
-                        (true, false) | (false, true) => 1,
-                        _ => 2,
-                    };
-                    cands.push((prio, j, ni - 1 - i));
-                }
+                },
+            );
+        }
+
+        draw_axes(out, fr, &xa, &ya, true);
+        self.draw_series(out, fr, &fracs);
+        self.draw_reference_lines(out, fr, &xa, &ya);
+        if let Some(at) = legend_at {
+            draw_legend(out, &legend, at);
+        }
+        draw_labels(
+            out,
+            fr,
+            (w, h),
+            [&self.title, &self.x_label, &self.y_label],
+            title_font,
+        );
+        Ok(())
+    }
+
+    /// The legend's entries (labelled series, labels truncated to the
+    /// room left of the frame) and its size.
+    fn legend(&self, w: f64, left: f64) -> Legend<'_> {
+        let font = 11.0;
+        let max_text = (w - left - 70.0).max(30.0);
+        let entries: Vec<(usize, &Series, String)> = self
+            .series
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.label.is_empty())
+            .map(|(i, s)| (i, s, truncate(&s.label, font, max_text)))
+            .collect();
+        let row_h = 16.0;
+        let lw = 44.0
+            + entries
+                .iter()
+                .map(|(_, _, t)| text_width(t, font))
+                .fold(0.0, f64::max);
+        let lh = 6.0 + row_h * entries.len() as f64;
+        Legend {
+            entries,
+            font,
+            row_h,
+            w: lw,
+            h: lh,
+        }
+    }
+
+    /// The frame and x axis for a `w` px wide plot whose frame starts at
+    /// (`left`, `top`) and is `ph` high, leaving `right_extra` px on the
+    /// right (for an outside legend): the right margin grows, once, when
+    /// the last x tick label would stick out.
+    fn frame_layout(
+        &self,
+        w: f64,
+        (left, top, ph): (f64, f64, f64),
+        (xlo, xhi): (f64, f64),
+        right_extra: f64,
+    ) -> Result<(Frame, Axis), PlotError> {
+        let mut right = 14.0 + right_extra;
+        let mut res = None;
+        for _ in 0..2 {
+            let pw = w - left - right;
+            if pw < 20.0 {
+                return Err(PlotError::InvalidSize(format!(
+                    "width {w} px leaves no room for the plot"
+                )));
             }
-            cands.sort_unstable();
-            let fits = lw + 2.0 * m <= fr.w && lh + 2.0 * m <= fr.h;
-            let pad = 3.0;
-            let found = cands.iter().find_map(|&(_, j, ri)| {
-                let i = ni - 1 - ri;
-                let x = fr.left + m + (fr.w - 2.0 * m - lw) * i as f64 / (ni - 1) as f64;
-                let y = fr.top + m + (fr.h - 2.0 * m - lh) * j as f64 / (nj - 1) as f64;
-                let bx = (x - pad, y - pad, x + lw + pad, y + lh + pad);
-                (collides(fr, &fracs, bx) == 0).then_some((x, y))
-            });
-            match found {
-                Some(pos) if fits => legend_at = Some(pos),
-                _ if w - left - 24.0 - lw >= (0.55 * (w - left - 14.0)).max(60.0) => {
-                    // Outside, to the right of the plot.
-                    let (f2, x2) = layout(lw + 10.0)?;
-                    fr = f2;
-                    xa = x2;
-                    fracs = prepared.iter().map(|p| to_frac(&xa, p)).collect();
-                    legend_at = Some((fr.right() + 10.0, fr.top));
+            let xa = build_axis(xlo, xhi, self.log_x, pw, 75.0, true);
+            // The last tick label may stick out to the right of the frame.
+            let overhang = match (xa.ticks.last(), xa.labels.last()) {
+                (Some(&t), Some(l)) => {
+                    (l.em * FONT_TICK / 2.0 - (1.0 - xa.frac(t)) * pw + 4.0).max(0.0)
                 }
-                _ => {
-                    // No room outside either: the least-covering corner.
-                    let corners = [
-                        (fr.right() - m - lw, fr.top + m),
-                        (fr.left + m, fr.top + m),
-                        (fr.right() - m - lw, fr.bottom() - m - lh),
-                        (fr.left + m, fr.bottom() - m - lh),
-                    ];
-                    legend_at = corners
-                        .iter()
-                        .map(|&(x, y)| {
-                            let x = x.max(fr.left + 2.0);
-                            let y = y.max(fr.top + 2.0);
-                            (collides(fr, &fracs, (x, y, x + lw, y + lh)), (x, y))
-                        })
-                        .min_by_key(|c| c.0)
-                        .map(|c| c.1);
+                _ => 0.0,
+            };
+            let fr = Frame {
+                left,
+                top,
+                w: pw,
+                h: ph,
+            };
+            let need = 14.0f64.max(overhang) + right_extra;
+            res = Some((fr, xa));
+            if need <= right + 0.5 {
+                break;
+            }
+            right = need;
+        }
+        res.ok_or_else(|| PlotError::InvalidSize("layout failed".into()))
+    }
+
+    /// How many series segments, markers and reference-line labels the px
+    /// box `bx` would cover.
+    fn legend_collisions(
+        &self,
+        fr: Frame,
+        fracs: &[Vec<Option<Pt>>],
+        ref_boxes: &[(f64, f64, f64, f64)],
+        bx: (f64, f64, f64, f64),
+    ) -> usize {
+        // bx in px -> fractions
+        let fx0 = (bx.0 - fr.left) / fr.w;
+        let fx1 = (bx.2 - fr.left) / fr.w;
+        let fy0 = 1.0 - (bx.3 - fr.top) / fr.h;
+        let fy1 = 1.0 - (bx.1 - fr.top) / fr.h;
+        let rect = (fx0, fy0, fx1, fy1);
+        let mut n = 0usize;
+        for (s, f) in self.series.iter().zip(fracs) {
+            if s.style == LineStyle::Markers {
+                let mx = 4.0 / fr.w;
+                let my = 4.0 / fr.h;
+                n += f
+                    .iter()
+                    .flatten()
+                    .filter(|p| {
+                        p.0 > fx0 - mx && p.0 < fx1 + mx && p.1 > fy0 - my && p.1 < fy1 + my
+                    })
+                    .count();
+            } else {
+                let mut prev: Option<Pt> = None;
+                for q in f {
+                    let hit = match (prev, *q) {
+                        (Some(a), Some(b)) => clip_segment(a, b, rect).is_some(),
+                        (None, Some(b)) => b.0 >= fx0 && b.0 <= fx1 && b.1 >= fy0 && b.1 <= fy1,
+                        _ => false,
+                    };
+                    n += usize::from(hit);
+                    prev = *q;
                 }
             }
         }
+        n += ref_boxes.iter().filter(|r| rects_overlap(**r, bx)).count();
+        n
+    }
 
-        // Grid, axes.
-        draw_axes(out, fr, &xa, &ya, true);
+    /// Where the legend goes: the first free spot of a grid of candidates
+    /// inside the frame, else outside on the right when there is room,
+    /// else the corner that covers least.
+    fn legend_spot(
+        &self,
+        fr: Frame,
+        xa: &Axis,
+        ya: &Axis,
+        fracs: &[Vec<Option<Pt>>],
+        legend: &Legend<'_>,
+        (w, left): (f64, f64),
+    ) -> LegendSpot {
+        let (lw, lh) = (legend.w, legend.h);
+        let ref_boxes = self.reference_boxes(fr, xa, ya);
+        let collides = |bx| self.legend_collisions(fr, fracs, &ref_boxes, bx);
+        // Candidate positions on a grid: corners first, then positions
+        // along the frame edges, then interior ones; top and right first.
+        let m = 6.0;
+        let (ni, nj) = (6usize, 8usize);
+        let mut cands: Vec<(usize, usize, usize)> = Vec::new();
+        for j in 0..nj {
+            for i in 0..ni {
+                let ei = i == 0 || i == ni - 1;
+                let ej = j == 0 || j == nj - 1;
+                let prio = match (ei, ej) {
+                    (true, true) => 0,
+                    (true, false) | (false, true) => 1,
+                    _ => 2,
+                };
+                cands.push((prio, j, ni - 1 - i));
+            }
+        }
+        cands.sort_unstable();
+        let fits = lw + 2.0 * m <= fr.w && lh + 2.0 * m <= fr.h;
+        let pad = 3.0;
+        let found = cands.iter().find_map(|&(_, j, ri)| {
+            let i = ni - 1 - ri;
+            let x = fr.left + m + (fr.w - 2.0 * m - lw) * i as f64 / (ni - 1) as f64;
+            let y = fr.top + m + (fr.h - 2.0 * m - lh) * j as f64 / (nj - 1) as f64;
+            let bx = (x - pad, y - pad, x + lw + pad, y + lh + pad);
+            (collides(bx) == 0).then_some((x, y))
+        });
+        match found {
+            Some((x, y)) if fits => LegendSpot::At(x, y),
+            _ if w - left - 24.0 - lw >= (0.55 * (w - left - 14.0)).max(60.0) => {
+                LegendSpot::OutsideRight
+            }
+            _ => {
+                let corners = [
+                    (fr.right() - m - lw, fr.top + m),
+                    (fr.left + m, fr.top + m),
+                    (fr.right() - m - lw, fr.bottom() - m - lh),
+                    (fr.left + m, fr.bottom() - m - lh),
+                ];
+                let (x, y) = corners
+                    .iter()
+                    .map(|&(x, y)| {
+                        let x = x.max(fr.left + 2.0);
+                        let y = y.max(fr.top + 2.0);
+                        (collides((x, y, x + lw, y + lh)), (x, y))
+                    })
+                    .min_by_key(|c| c.0)
+                    .map_or(corners[0], |c| c.1);
+                LegendSpot::At(x, y)
+            }
+        }
+    }
 
-        // Series.
-        for (i, (s, f)) in self.series.iter().zip(&fracs).enumerate() {
+    /// The series: marker paths, or clipped, decimated polylines.
+    fn draw_series(&self, out: &mut String, fr: Frame, fracs: &[Vec<Option<Pt>>]) {
+        let clip_rect = (-0.002, -0.002, 1.002, 1.002);
+        for (i, (s, f)) in self.series.iter().zip(fracs).enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
             let mut d = String::new();
             match s.style {
@@ -485,66 +552,6 @@ impl LinePlot {
             }
             out.push('\n');
         }
-
-        // Reference lines.
-        self.draw_reference_lines(out, fr, &xa, &ya);
-
-        // Legend.
-        if let Some((lx, ly)) = legend_at {
-            w!(
-                out,
-                r##"<rect x="{}" y="{}" width="{}" height="{}" fill="white" fill-opacity="0.9" stroke="#999"/>"##,
-                P(lx),
-                P(ly),
-                P(lw),
-                P(lh)
-            );
-            for (row, (i, s, label)) in entries.iter().enumerate() {
-                let colour = PALETTE[i % PALETTE.len()];
-                let cy = ly + 3.0 + row_h * (row as f64 + 0.5);
-                match s.style {
-                    LineStyle::Markers => w!(
-                        out,
-                        r#"<circle cx="{}" cy="{}" r="3" fill="{}"/>"#,
-                        P(lx + 19.0),
-                        P(cy),
-                        colour
-                    ),
-                    st => w!(
-                        out,
-                        r#"<line x1="{0}" y1="{2}" x2="{1}" y2="{2}" stroke="{3}" stroke-width="1.5"{4}/>"#,
-                        P(lx + 7.0),
-                        P(lx + 31.0),
-                        P(cy),
-                        colour,
-                        if st == LineStyle::Dashed {
-                            r#" stroke-dasharray="6 4""#
-                        } else {
-                            ""
-                        }
-                    ),
-                }
-                text(
-                    out,
-                    lx + 37.0,
-                    cy + 0.35 * legend_font,
-                    legend_font,
-                    "start",
-                    &esc(label),
-                    "",
-                );
-            }
-            out.push('\n');
-        }
-
-        draw_labels(
-            out,
-            fr,
-            (w, h),
-            [&self.title, &self.x_label, &self.y_label],
-            title_font,
-        );
-        Ok(())
     }
 
     /// Position of each visible reference line and its label (px).
@@ -712,4 +719,76 @@ impl Figure {
         out.push_str("</svg>\n");
         Ok(out)
     }
+}
+
+/// A plot's legend: the labelled series and the box size.
+struct Legend<'a> {
+    /// (series index, series, shown label).
+    entries: Vec<(usize, &'a Series, String)>,
+    /// Font size (px).
+    font: f64,
+    /// Row height (px).
+    row_h: f64,
+    /// Box width (px).
+    w: f64,
+    /// Box height (px).
+    h: f64,
+}
+
+/// Where a legend is drawn.
+enum LegendSpot {
+    /// Top-left corner of the box (px).
+    At(f64, f64),
+    /// Outside the frame on the right: the frame must shrink.
+    OutsideRight,
+}
+
+/// The legend box at `(lx, ly)`: one row per entry, a line or marker
+/// sample and the label.
+fn draw_legend(out: &mut String, legend: &Legend<'_>, (lx, ly): (f64, f64)) {
+    let (lw, lh, row_h, legend_font) = (legend.w, legend.h, legend.row_h, legend.font);
+    w!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="white" fill-opacity="0.9" stroke="#999"/>"##,
+        P(lx),
+        P(ly),
+        P(lw),
+        P(lh)
+    );
+    for (row, (i, s, label)) in legend.entries.iter().enumerate() {
+        let colour = PALETTE[i % PALETTE.len()];
+        let cy = ly + 3.0 + row_h * (row as f64 + 0.5);
+        match s.style {
+            LineStyle::Markers => w!(
+                out,
+                r#"<circle cx="{}" cy="{}" r="3" fill="{}"/>"#,
+                P(lx + 19.0),
+                P(cy),
+                colour
+            ),
+            st => w!(
+                out,
+                r#"<line x1="{0}" y1="{2}" x2="{1}" y2="{2}" stroke="{3}" stroke-width="1.5"{4}/>"#,
+                P(lx + 7.0),
+                P(lx + 31.0),
+                P(cy),
+                colour,
+                if st == LineStyle::Dashed {
+                    r#" stroke-dasharray="6 4""#
+                } else {
+                    ""
+                }
+            ),
+        }
+        text(
+            out,
+            lx + 37.0,
+            cy + 0.35 * legend_font,
+            legend_font,
+            "start",
+            &esc(label),
+            "",
+        );
+    }
+    out.push('\n');
 }
