@@ -20,7 +20,15 @@
 //!
 //! The module is split by plot kind: [`line`] (line plots and figures of
 //! panels), [`contour`] (the filled contour maps); this file holds what
-//! both draw with (ticks, axes, text, colours, clipping).
+//! both draw with (ticks, axes, text, colours, clipping). Each renderer is
+//! split by drawing stage (layout; fills or series; axes; reference lines,
+//! legend or colour bar and key; labels).
+//!
+//! Why this is hand-written and not `plotters` (tried for the line plots,
+//! issue 16): with its SVG backend and no font features it prints raw `f64`
+//! tick labels on log axes, cannot choose 1-2-5 ticks within a decade, uses
+//! fixed margins that clipped the labels, and puts the legend in a fixed corner
+//! over the data. docs/DESIGN.md §9 gives the details.
 
 use std::fmt::{self, Write as _};
 
