@@ -71,41 +71,7 @@ fn max_bearing(r: &SweepResults) -> Result<f64> {
 /// The section "Bilinear against equivalent-linear bearings" into `w`;
 /// a note when a bilinear sweep is not committed.
 pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
-    let res = root.join("results");
-    let mut pairs = Vec::new();
-    for (what, axis, unit, lin, bil) in [
-        (
-            "wind",
-            "wind_mps",
-            "Ū(10) m/s",
-            "paper_wind",
-            "bilinear_wind",
-        ),
-        (
-            "seismic",
-            "pga_g",
-            "PGA g",
-            "paper_seismic",
-            "bilinear_seismic",
-        ),
-    ] {
-        let (l, b) = (res.join(lin), res.join(bil));
-        if !l.join("cells.parquet").exists() || !b.join("cells.parquet").exists() {
-            md!(
-                w,
-                "- The {what} comparison needs `results/{lin}` and `results/{bil}`; one is not \
-                 committed.\n"
-            );
-            continue;
-        }
-        pairs.push(Pair {
-            what,
-            axis,
-            unit,
-            linear: load_results(&l)?,
-            bilinear: load_results(&b)?,
-        });
-    }
+    let pairs = load_pairs(w, root)?;
     md!(
         w,
         "The paper grids run the lead-rubber bearings equivalent-linear at D = 20 mm (as the \
@@ -170,13 +136,58 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
         }
         md!(w);
     }
-    // The paper's LRB findings (§6), judged under each bearing model.
+    lrb_findings(w, &pairs, &lower_acc)
+}
+
+/// The committed (equivalent-linear, bilinear) sweep pairs; a note into `w`
+/// for each pair that is not committed.
+fn load_pairs(w: &mut String, root: &Path) -> Result<Vec<Pair>> {
+    let res = root.join("results");
+    let mut pairs = Vec::new();
+    for (what, axis, unit, lin, bil) in [
+        (
+            "wind",
+            "wind_mps",
+            "Ū(10) m/s",
+            "paper_wind",
+            "bilinear_wind",
+        ),
+        (
+            "seismic",
+            "pga_g",
+            "PGA g",
+            "paper_seismic",
+            "bilinear_seismic",
+        ),
+    ] {
+        let (l, b) = (res.join(lin), res.join(bil));
+        if !l.join("cells.parquet").exists() || !b.join("cells.parquet").exists() {
+            md!(
+                w,
+                "- The {what} comparison needs `results/{lin}` and `results/{bil}`; one is not \
+                 committed.\n"
+            );
+            continue;
+        }
+        pairs.push(Pair {
+            what,
+            axis,
+            unit,
+            linear: load_results(&l)?,
+            bilinear: load_results(&b)?,
+        });
+    }
+    Ok(pairs)
+}
+
+/// The paper's LRB findings (§6), judged under each bearing model.
+fn lrb_findings(w: &mut String, pairs: &[Pair], lower_acc: &[(&str, bool, bool)]) -> Result<()> {
     md!(
         w,
         "Which of the paper's LRB findings vbcv reproduces (§6: LRB lowers the accelerations, \
          enlarges the safe zones and raises the speed limits by PGA):\n"
     );
-    for p in &pairs {
+    for p in pairs {
         let share = |r: &SweepResults| -> Result<bool> {
             Ok(safe_share(r, "lrb")? > safe_share(r, "rigid")?)
         };
