@@ -153,3 +153,51 @@ fn paper_report_has_every_section_and_table3_matches_the_parquet() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The committed `results/paper` is what `paper-report` writes now: REPORT.md
+/// (its `--out` path aside) and every SVG and CSV byte for byte. Catches a
+/// refactor of the report or plot code that changes the output, and a
+/// committed report left stale after the sweeps or the model changed (then
+/// regenerate it with `vbcv paper-report --out results/paper`).
+#[test]
+fn paper_report_regenerates_the_committed_results_paper() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("vbcv_paper_regen_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let rep = write_paper_report(&PaperReportOptions {
+        root: root.clone(),
+        out: out.clone(),
+    })
+    .expect("report");
+    let committed = root.join("results/paper");
+    let mut names: Vec<String> = std::fs::read_dir(&committed)
+        .expect("results/paper")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut written: Vec<String> = rep
+        .files
+        .iter()
+        .map(|p| p.file_name().expect("name").to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(
+        written, names,
+        "files written vs committed in results/paper"
+    );
+    for n in &names {
+        let mut new = std::fs::read(out.join(n)).expect("written");
+        let old = std::fs::read(committed.join(n)).expect("committed");
+        if n == "REPORT.md" {
+            let text = String::from_utf8(new).expect("utf-8");
+            let from = format!("--out {}`", out.display());
+            assert!(text.contains(&from), "REPORT.md names its --out");
+            new = text.replace(&from, "--out results/paper`").into_bytes();
+        }
+        assert!(
+            new == old,
+            "results/paper/{n} differs from what paper-report writes now"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
