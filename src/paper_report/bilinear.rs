@@ -3,7 +3,6 @@
 //! on bilinear hysteretic ones (docs/DESIGN.md §3.1). Every figure is read
 //! from the four committed sweeps at generation time.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{SweepResults, load_results, num, opt_speed, s3, speed_limit};
@@ -72,6 +71,77 @@ fn max_bearing(r: &SweepResults) -> Result<f64> {
 /// The section "Bilinear against equivalent-linear bearings" into `w`;
 /// a note when a bilinear sweep is not committed.
 pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
+    let pairs = load_pairs(w, root)?;
+    md!(
+        w,
+        "The paper grids run the lead-rubber bearings equivalent-linear at D = 20 mm (as the \
+         paper did); `grids/bilinear_wind.toml` and `grids/bilinear_seismic.toml` are the same \
+         grids on bilinear hysteretic bearings (K_u, K_d, Q_d; circular yield surface; \
+         docs/DESIGN.md §3.1). Both use deflections relative to the supports' chord and deck \
+         accelerations in the EN 1990 band. The bilinear grids also judge the bearing \
+         deformation against its capacity (`bearing_disp_m`, rubber height × allowable shear \
+         strain); the paper grids, like the paper, only report it. Safe shares are point \
+         verdicts (p95 below every limit).\n"
+    );
+    md!(
+        w,
+        "| grid | safe cells rigid | safe cells LRB, equivalent-linear | safe cells LRB, \
+         bilinear | largest bearing deformation, equivalent-linear / bilinear (mm) |\n\
+         |---|---|---|---|---|"
+    );
+    for p in &pairs {
+        md!(
+            w,
+            "| {} | {:.0} % | {:.0} % | {:.0} % | {} / {} |",
+            p.what,
+            100.0 * safe_share(&p.linear, "rigid")?,
+            100.0 * safe_share(&p.linear, "lrb")?,
+            100.0 * safe_share(&p.bilinear, "lrb")?,
+            s3(1e3 * max_bearing(&p.linear)?),
+            s3(1e3 * max_bearing(&p.bilinear)?),
+        );
+    }
+    md!(w);
+    let mut lower_acc = Vec::new();
+    for p in &pairs {
+        md!(
+            w,
+            "**{}.** Per {}: LRB/rigid of the largest cell-mean bridge lateral acceleration over \
+             the speeds, and the speed limits (highest speed up to which every cell is safe, m/s).\n",
+            p.what,
+            p.unit
+        );
+        md!(
+            w,
+            "| {} | LRB/rigid equivalent-linear | LRB/rigid bilinear | limit rigid | limit LRB \
+             equivalent-linear | limit LRB bilinear |\n|---|---|---|---|---|---|",
+            p.unit
+        );
+        for a in p.linear.axis(p.axis)? {
+            let ind = "bridge_lat_acc_mps2";
+            let rigid = peak_mean(&p.linear, p.axis, a, "rigid", ind)?;
+            let rl = peak_mean(&p.linear, p.axis, a, "lrb", ind)? / rigid;
+            let rb = peak_mean(&p.bilinear, p.axis, a, "lrb", ind)? / rigid;
+            lower_acc.push((p.what, rl < 1.0, rb < 1.0));
+            md!(
+                w,
+                "| {} | {} | {} | {} | {} | {} |",
+                num(a),
+                s3(rl),
+                s3(rb),
+                opt_speed(limit_speed(&p.linear, p.axis, a, "rigid")?),
+                opt_speed(limit_speed(&p.linear, p.axis, a, "lrb")?),
+                opt_speed(limit_speed(&p.bilinear, p.axis, a, "lrb")?),
+            );
+        }
+        md!(w);
+    }
+    lrb_findings(w, &pairs, &lower_acc)
+}
+
+/// The committed (equivalent-linear, bilinear) sweep pairs; a note into `w`
+/// for each pair that is not committed.
+fn load_pairs(w: &mut String, root: &Path) -> Result<Vec<Pair>> {
     let res = root.join("results");
     let mut pairs = Vec::new();
     for (what, axis, unit, lin, bil) in [
@@ -92,7 +162,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
     ] {
         let (l, b) = (res.join(lin), res.join(bil));
         if !l.join("cells.parquet").exists() || !b.join("cells.parquet").exists() {
-            let _ = writeln!(
+            md!(
                 w,
                 "- The {what} comparison needs `results/{lin}` and `results/{bil}`; one is not \
                  committed.\n"
@@ -107,76 +177,17 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             bilinear: load_results(&b)?,
         });
     }
-    let _ = writeln!(
-        w,
-        "The paper grids run the lead-rubber bearings equivalent-linear at D = 20 mm (as the \
-         paper did); `grids/bilinear_wind.toml` and `grids/bilinear_seismic.toml` are the same \
-         grids on bilinear hysteretic bearings (K_u, K_d, Q_d; circular yield surface; \
-         docs/DESIGN.md §3.1). Both use deflections relative to the supports' chord and deck \
-         accelerations in the EN 1990 band. The bilinear grids also judge the bearing \
-         deformation against its capacity (`bearing_disp_m`, rubber height × allowable shear \
-         strain); the paper grids, like the paper, only report it. Safe shares are point \
-         verdicts (p95 below every limit).\n"
-    );
-    let _ = writeln!(
-        w,
-        "| grid | safe cells rigid | safe cells LRB, equivalent-linear | safe cells LRB, \
-         bilinear | largest bearing deformation, equivalent-linear / bilinear (mm) |\n\
-         |---|---|---|---|---|"
-    );
-    for p in &pairs {
-        let _ = writeln!(
-            w,
-            "| {} | {:.0} % | {:.0} % | {:.0} % | {} / {} |",
-            p.what,
-            100.0 * safe_share(&p.linear, "rigid")?,
-            100.0 * safe_share(&p.linear, "lrb")?,
-            100.0 * safe_share(&p.bilinear, "lrb")?,
-            s3(1e3 * max_bearing(&p.linear)?),
-            s3(1e3 * max_bearing(&p.bilinear)?),
-        );
-    }
-    let _ = writeln!(w);
-    let mut lower_acc = Vec::new();
-    for p in &pairs {
-        let _ = writeln!(
-            w,
-            "**{}.** Per {}: LRB/rigid of the largest cell-mean bridge lateral acceleration over \
-             the speeds, and the speed limits (highest speed up to which every cell is safe, m/s).\n",
-            p.what, p.unit
-        );
-        let _ = writeln!(
-            w,
-            "| {} | LRB/rigid equivalent-linear | LRB/rigid bilinear | limit rigid | limit LRB \
-             equivalent-linear | limit LRB bilinear |\n|---|---|---|---|---|---|",
-            p.unit
-        );
-        for a in p.linear.axis(p.axis)? {
-            let ind = "bridge_lat_acc_mps2";
-            let rigid = peak_mean(&p.linear, p.axis, a, "rigid", ind)?;
-            let rl = peak_mean(&p.linear, p.axis, a, "lrb", ind)? / rigid;
-            let rb = peak_mean(&p.bilinear, p.axis, a, "lrb", ind)? / rigid;
-            lower_acc.push((p.what, rl < 1.0, rb < 1.0));
-            let _ = writeln!(
-                w,
-                "| {} | {} | {} | {} | {} | {} |",
-                num(a),
-                s3(rl),
-                s3(rb),
-                opt_speed(limit_speed(&p.linear, p.axis, a, "rigid")?),
-                opt_speed(limit_speed(&p.linear, p.axis, a, "lrb")?),
-                opt_speed(limit_speed(&p.bilinear, p.axis, a, "lrb")?),
-            );
-        }
-        let _ = writeln!(w);
-    }
-    // The paper's LRB findings (§6), judged under each bearing model.
-    let _ = writeln!(
+    Ok(pairs)
+}
+
+/// The paper's LRB findings (§6), judged under each bearing model.
+fn lrb_findings(w: &mut String, pairs: &[Pair], lower_acc: &[(&str, bool, bool)]) -> Result<()> {
+    md!(
         w,
         "Which of the paper's LRB findings vbcv reproduces (§6: LRB lowers the accelerations, \
          enlarges the safe zones and raises the speed limits by PGA):\n"
     );
-    for p in &pairs {
+    for p in pairs {
         let share = |r: &SweepResults| -> Result<bool> {
             Ok(safe_share(r, "lrb")? > safe_share(r, "rigid")?)
         };
@@ -187,7 +198,7 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             lower_acc.iter().filter(|x| x.0 == p.what && f(x)).count()
         };
         let n = count(&|_| true);
-        let _ = writeln!(
+        md!(
             w,
             "- {}: lower LRB bridge lateral acceleration at {}/{n} {} values equivalent-linear, \
              {}/{n} bilinear; larger LRB safe zone: equivalent-linear {}, bilinear {}.",
@@ -209,13 +220,16 @@ pub(super) fn bilinear_section(w: &mut String, root: &Path) -> Result<()> {
             raised.1 += usize::from(l > r);
             raised.2 += usize::from(b > r);
         }
-        let _ = writeln!(
+        md!(
             w,
             "- seismic speed limits: LRB above rigid at {}/{} PGA values equivalent-linear, \
              {}/{} bilinear.",
-            raised.1, raised.0, raised.2, raised.0
+            raised.1,
+            raised.0,
+            raised.2,
+            raised.0
         );
     }
-    let _ = writeln!(w);
+    md!(w);
     Ok(())
 }
