@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 use vbcv::VbcvError;
 use vbcv::input::{Case, load_case};
 use vbcv::prepare::{PreparedBridge, prepare_bridge};
-use vbcv::reduction::modal::{ModeRequest, modal_analysis};
+use vbcv::reduction::modal::{ModalBasis, ModeRequest, modal_analysis};
 use vbcv::reduction::statics::{RailPointLoad, rail_load_vector, solve_static};
 
 #[derive(Parser)]
@@ -215,255 +215,19 @@ fn attach_file(e: VbcvError, case: &Case) -> VbcvError {
     e.in_file(&case.source)
 }
 
+/// Dispatch one subcommand to its function below.
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Check { file } => {
-            let case = load_case(&file)?;
-            let b = prepared(&case)?;
-            println!("{}: valid", file.display());
-            println!("  bridge: {}", b.model.description);
-            println!(
-                "  {} nodes, {} elements, {} DOFs, {} line(s), span {} m",
-                b.model.nodes.len(),
-                b.model.elements.len(),
-                b.assembled.dof_map.len(),
-                b.model.line_count(),
-                b.model.span
-            );
-            for (i, v) in case.vehicles.iter().enumerate() {
-                println!(
-                    "  vehicle {}: {} on line {}, {:?}, {} m/s from x = {} m",
-                    i + 1,
-                    vehicle_name(&v.model),
-                    v.line,
-                    v.direction,
-                    v.speed,
-                    v.entry_position
-                );
-            }
-            println!(
-                "  solver: dt = {} s, bridge modes up to {}",
-                case.solver.dt,
-                mode_text(&case)
-            );
-            Ok(())
-        }
+        Command::Check { file } => check(&file),
         Command::Modes {
             file,
             count,
             max_frequency,
             json,
-        } => {
-            let case = load_case(&file)?;
-            let b = prepared(&case)?;
-            let request = match (count, max_frequency) {
-                (Some(c), _) => ModeRequest::Count(c),
-                (None, Some(f)) => {
-                    if !(f > 0.0 && f.is_finite()) {
-                        anyhow::bail!(VbcvError::Invalid {
-                            file: file.clone(),
-                            key: "--max-frequency".into(),
-                            value: f.to_string(),
-                            reason: "must be a positive frequency in Hz".into()
-                        });
-                    }
-                    ModeRequest::MaxFrequency(f)
-                }
-                (None, None) => match case.solver.modes {
-                    Some(c) => ModeRequest::Count(c),
-                    None => ModeRequest::MaxFrequency(case.solver.max_frequency_hz),
-                },
-            };
-            let basis = modal_analysis(&b.model, &b.assembled, request)
-                .map_err(|e| attach_file(e, &case))?;
-            if json {
-                let modes: Vec<serde_json::Value> = basis
-                    .modes
-                    .iter()
-                    .map(|m| {
-                        serde_json::json!({
-                            "index": m.index, "frequency_hz": m.frequency_hz, "direction": m.direction.name(),
-                            "damping_ratio": m.damping_ratio,
-                            "effective_mass_kg": {"x": m.effective_mass[0], "y": m.effective_mass[1], "z": m.effective_mass[2]},
-                        })
-                    })
-                    .collect();
-                let doc = serde_json::json!({"dofs": b.assembled.dof_map.len(), "modes": modes,
-                    "total_mass_kg": {"x": basis.total_mass[0], "y": basis.total_mass[1], "z": basis.total_mass[2]}});
-                println!("{}", serde_json::to_string_pretty(&doc)?);
-            } else {
-                println!(
-                    "{} — {} DOFs",
-                    b.model.description,
-                    b.assembled.dof_map.len()
-                );
-                println!(
-                    "{:>5} {:>11} {:>10} {:<13} {:>7} {:>8} {:>8} {:>8}",
-                    "mode",
-                    "freq (Hz)",
-                    "period (s)",
-                    "direction",
-                    "ξ (%)",
-                    "Mx (%)",
-                    "My (%)",
-                    "Mz (%)"
-                );
-                let mut cum = [0.0; 3];
-                for m in &basis.modes {
-                    let pct: Vec<f64> = (0..3)
-                        .map(|d| 100.0 * m.effective_mass[d] / basis.total_mass[d].max(1e-300))
-                        .collect();
-                    for d in 0..3 {
-                        cum[d] += pct[d];
-                    }
-                    println!(
-                        "{:>5} {:>11.4} {:>10.4} {:<13} {:>7.2} {:>8.2} {:>8.2} {:>8.2}",
-                        m.index,
-                        m.frequency_hz,
-                        1.0 / m.frequency_hz,
-                        m.direction.name(),
-                        100.0 * m.damping_ratio,
-                        pct[0],
-                        pct[1],
-                        pct[2]
-                    );
-                }
-                println!(
-                    "cumulative effective mass: x {:.1} %, y {:.1} %, z {:.1} %",
-                    cum[0], cum[1], cum[2]
-                );
-            }
-            Ok(())
-        }
-        Command::Static { file, json } => {
-            let case = load_case(&file)?;
-            let b = prepared(&case)?;
-            let (loads, what) = static_loads(&case, &b);
-            if loads.is_empty() {
-                anyhow::bail!(VbcvError::Invalid {
-                    file: file.clone(),
-                    key: "case.point_loads".into(),
-                    value: "[]".into(),
-                    reason: "nothing to load: add [[case.point_loads]] or [[case.vehicles]]".into()
-                });
-            }
-            let f =
-                rail_load_vector(&b.model, &b.assembled, &loads).map_err(|r| r.in_file(&file))?;
-            let r = solve_static(&b.model, &b.assembled, &f)?;
-            let total: f64 = loads.iter().map(|l| l.vertical).sum();
-            if json {
-                let doc = serde_json::json!({
-                    "loads": what, "total_vertical_load_n": total,
-                    "midspan_vert_disp_m": r.midspan_vert_disp_m, "midspan_lat_disp_m": r.midspan_lat_disp_m,
-                    "span_m": b.model.span,
-                });
-                println!("{}", serde_json::to_string_pretty(&doc)?);
-            } else {
-                println!("{} — static, {}", b.model.description, what);
-                println!("total vertical load {:.1} kN", total / 1e3);
-                for (i, (v, l)) in r
-                    .midspan_vert_disp_m
-                    .iter()
-                    .zip(&r.midspan_lat_disp_m)
-                    .enumerate()
-                {
-                    println!(
-                        "line {}: mid-span vertical {:+.3} mm (L/{:.0}), lateral {:+.3} mm",
-                        i + 1,
-                        v * 1e3,
-                        b.model.span / v.abs().max(1e-300),
-                        l * 1e3
-                    );
-                }
-            }
-            Ok(())
-        }
-        Command::Run { file, out, sample } => {
-            let case = load_case(&file)?;
-            let b = prepared(&case)?;
-            let setup = vbcv::run::setup_run(&case, &b, vbcv::run::RunOptions::default())?;
-            for w in &setup.warnings {
-                eprintln!("warning: {w}");
-            }
-            let key = vbcv::excitation::seeding::SampleKey::single(case.seed, sample);
-            let inputs = vbcv::run::RunInputs::draw(&case, &b, &setup, key)?;
-            // Every input is read and valid: only now create the output
-            // folder, and check it is writable before the long part.
-            vbcv::io::run_output::ensure_writable(&out)?;
-            let r = vbcv::run::execute(&case, &b, &setup, &inputs, true)?;
-            let summary = vbcv::run::summary_json(&case, &setup, &r);
-            let loaded = case
-                .vehicles
-                .first()
-                .map(|v| v.line as usize - 1)
-                .unwrap_or(0);
-            let meta = vec![
-                (
-                    "engine".to_string(),
-                    format!("vbcv {}", env!("CARGO_PKG_VERSION")),
-                ),
-                ("case".to_string(), case.name.clone()),
-                ("sample".to_string(), sample.to_string()),
-                (
-                    "units".to_string(),
-                    "SI; y up, z lateral; accelerations absolute".to_string(),
-                ),
-            ];
-            let files = vbcv::io::run_output::write_run_outputs(
-                &out,
-                &r.history,
-                loaded,
-                case.vehicles.len(),
-                &r.limits,
-                &summary,
-                &meta,
-            )?;
-            println!(
-                "{}: {} in {:.2} s for {:.2} s simulated ({} steps, {} bridge modes)",
-                case.name,
-                summary["status"].as_str().unwrap_or("?"),
-                r.wall_time_s,
-                setup.duration,
-                setup.steps,
-                setup.basis.len()
-            );
-            for (name, v) in vbcv::safety::verdicts(&r.envelope, &r.limits).0 {
-                println!(
-                    "  {:<28} {:>12.5e}  limit {:>10.4e}  {}",
-                    name,
-                    v.value,
-                    v.limit,
-                    if v.value.is_nan() {
-                        "not computed"
-                    } else if v.ok {
-                        "ok"
-                    } else {
-                        "EXCEEDED"
-                    }
-                );
-            }
-            for f in files {
-                println!("  wrote {}", f.display());
-            }
-            if let vbcv::solver::coupled::RunStatus::Diverged { t, reason } = &r.status {
-                eprintln!("warning: the run diverged at t = {t:.4} s: {reason}");
-            }
-            Ok(())
-        }
-        Command::Excitation { file, out, sample } => {
-            use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
-            let case = load_case(&file)?;
-            let g = ExcitationGeometry::from_case(&case)?;
-            let s = draw_excitations(
-                &case,
-                &g,
-                vbcv::excitation::seeding::SampleKey::single(case.seed, sample),
-            )?;
-            for f in vbcv::io::excitation_report::write_excitation_report(&case, &g, &s, &out)? {
-                println!("wrote {}", f.display());
-            }
-            Ok(())
-        }
+        } => modes(&file, count, max_frequency, json),
+        Command::Static { file, json } => static_deflection(&file, json),
+        Command::Run { file, out, sample } => run_case(&file, &out, sample),
+        Command::Excitation { file, out, sample } => excitation(&file, &out, sample),
         Command::Converge { file, sample } => converge(&file, sample),
         Command::Sweep {
             file,
@@ -472,144 +236,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             shard,
             resume,
             dry_run,
-        } => {
-            let plan = vbcv::sweep::plan_sweep(&file)?;
-            let (si, sn) = parse_shard(&shard, &file)?;
-            let opts = vbcv::sweep::SweepOptions {
-                out: out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name)),
-                threads,
-                shard: (si, sn),
-                resume,
-                progress: true,
-            };
-            if threads == Some(0) {
-                anyhow::bail!(VbcvError::Invalid {
-                    file: file.clone(),
-                    key: "--threads".into(),
-                    value: "0".into(),
-                    reason: "at least one thread (leave --threads out for all cores)".into(),
-                });
-            }
-            let total = plan.cells.len() as u64 * plan.samples;
-            let mine = total / sn as u64 + u64::from((si as u64) < total % sn as u64);
-            if plan.sampling.is_adaptive() || plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
-                eprintln!(
-                    "{}: {} cells, {}–{} samples per cell in rounds{}, seed {} (the estimate below is for every cell at the most)",
-                    plan.name,
-                    plan.cells.len(),
-                    plan.sampling.min,
-                    plan.sampling.max,
-                    if plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
-                        "; speed-limit search"
-                    } else {
-                        ""
-                    },
-                    plan.seed
-                );
-            } else {
-                eprintln!(
-                    "{}: {} cells × {} samples = {} samples ({} in shard {}/{}), seed {}",
-                    plan.name,
-                    plan.cells.len(),
-                    plan.samples,
-                    total,
-                    mine,
-                    si,
-                    sn,
-                    plan.seed
-                );
-            }
-            // Every structure and every cell's run is set up and checked
-            // before anything is written.
-            let prepared = vbcv::sweep::prepare_sweep(&plan)?;
-            for w in &prepared.warnings {
-                eprintln!("warning: {w}");
-            }
-            // Estimate from one probe sample of the first cell, excitation
-            // generation included, scaled by each cell's step count.
-            let probe = vbcv::sweep::probe_sample(&plan, &prepared)?;
-            let threads_n = threads.unwrap_or_else(|| {
-                std::thread::available_parallelism()
-                    .map(|n| n.get())
-                    .unwrap_or(1)
-            });
-            let est = vbcv::sweep::estimate_seconds(&plan, &prepared, probe, threads_n, (si, sn));
-            eprintln!(
-                "estimate: {:.2} s per sample (cell 0), about {} on {} thread(s) ({} structure(s) set up in {:.1} s)",
-                probe,
-                human_duration(est),
-                threads_n,
-                prepared.structures_count,
-                prepared.setup_time_s
-            );
-            if dry_run {
-                return Ok(());
-            }
-            let o = vbcv::sweep::run_prepared(&plan, &prepared, &opts)?;
-            println!(
-                "{}: {} samples run, {} resumed, {} failed, in {:.1} s ({:.2} samples/s)",
-                plan.name,
-                o.samples_run,
-                o.samples_resumed,
-                o.failed,
-                o.wall_time_s,
-                o.samples_run as f64 / o.wall_time_s.max(1e-9)
-            );
-            for n in &o.notes {
-                eprintln!("note: {n}");
-            }
-            for f in o.files {
-                println!("  wrote {}", f.display());
-            }
-            Ok(())
-        }
-        Command::Merge { dirs, out } => {
-            for f in vbcv::sweep::merge(&dirs, &out)? {
-                println!("wrote {}", f.display());
-            }
-            Ok(())
-        }
-        Command::Report { dir } => {
-            for f in vbcv::sweep::report(&dir)? {
-                println!("wrote {}", f.display());
-            }
-            Ok(())
-        }
+        } => sweep(&file, out, threads, &shard, resume, dry_run),
+        Command::Merge { dirs, out } => print_wrote(vbcv::sweep::merge(&dirs, &out)?),
+        Command::Report { dir } => print_wrote(vbcv::sweep::report(&dir)?),
         Command::PaperReport { out, root } => {
             let r =
                 vbcv::paper_report::write_paper_report(&vbcv::paper_report::PaperReportOptions {
                     root,
                     out,
                 })?;
-            for f in r.files {
-                println!("wrote {}", f.display());
-            }
-            Ok(())
+            print_wrote(r.files)
         }
-        Command::ExportModel { file, out } => {
-            let case = load_case(&file)?;
-            let b = prepared(&case)?;
-            let doc = vbcv::io::export::model_json(&b.model, &b.assembled);
-            let text = serde_json::to_string_pretty(&doc)?;
-            match out {
-                Some(p) => {
-                    let tmp = p.with_extension("json.tmp");
-                    std::fs::write(&tmp, text.as_bytes())
-                        .map_err(|source| VbcvError::Io {
-                            path: tmp.clone(),
-                            source,
-                        })
-                        .with_context(|| format!("writing {}", p.display()))?;
-                    std::fs::rename(&tmp, &p).map_err(|source| VbcvError::Io {
-                        path: p.clone(),
-                        source,
-                    })?;
-                    eprintln!("wrote {}", p.display());
-                }
-                None => println!("{text}"),
-            }
-            Ok(())
-        }
+        Command::ExportModel { file, out } => export_model(&file, out),
         Command::Similitude { file, scale, out } => {
             let case = load_case(&file)?;
             for p in vbcv::similitude::write_scaled_case(&case, scale, &out)? {
@@ -618,6 +256,412 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// Load a case file and prepare its bridge: the first step of every
+/// subcommand that works on one case.
+fn load_prepared(file: &std::path::Path) -> anyhow::Result<(Case, PreparedBridge)> {
+    let case = load_case(file)?;
+    let b = prepared(&case)?;
+    Ok((case, b))
+}
+
+/// Print `wrote <path>` for each written file, on stdout.
+fn print_wrote(files: Vec<PathBuf>) -> anyhow::Result<()> {
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+/// `vbcv check`: validate a case and print what it would run.
+fn check(file: &std::path::Path) -> anyhow::Result<()> {
+    let (case, b) = load_prepared(file)?;
+    println!("{}: valid", file.display());
+    println!("  bridge: {}", b.model.description);
+    println!(
+        "  {} nodes, {} elements, {} DOFs, {} line(s), span {} m",
+        b.model.nodes.len(),
+        b.model.elements.len(),
+        b.assembled.dof_map.len(),
+        b.model.line_count(),
+        b.model.span
+    );
+    for (i, v) in case.vehicles.iter().enumerate() {
+        println!(
+            "  vehicle {}: {} on line {}, {:?}, {} m/s from x = {} m",
+            i + 1,
+            vehicle_name(&v.model),
+            v.line,
+            v.direction,
+            v.speed,
+            v.entry_position
+        );
+    }
+    println!(
+        "  solver: dt = {} s, bridge modes up to {}",
+        case.solver.dt,
+        mode_text(&case)
+    );
+    Ok(())
+}
+
+/// `vbcv modes`: the bridge's modes as a table or JSON.
+fn modes(
+    file: &std::path::Path,
+    count: Option<usize>,
+    max_frequency: Option<f64>,
+    json: bool,
+) -> anyhow::Result<()> {
+    let (case, b) = load_prepared(file)?;
+    let request = match (count, max_frequency) {
+        (Some(c), _) => ModeRequest::Count(c),
+        (None, Some(f)) => {
+            if !(f > 0.0 && f.is_finite()) {
+                anyhow::bail!(VbcvError::Invalid {
+                    file: file.to_path_buf(),
+                    key: "--max-frequency".into(),
+                    value: f.to_string(),
+                    reason: "must be a positive frequency in Hz".into()
+                });
+            }
+            ModeRequest::MaxFrequency(f)
+        }
+        (None, None) => match case.solver.modes {
+            Some(c) => ModeRequest::Count(c),
+            None => ModeRequest::MaxFrequency(case.solver.max_frequency_hz),
+        },
+    };
+    let basis =
+        modal_analysis(&b.model, &b.assembled, request).map_err(|e| attach_file(e, &case))?;
+    if json {
+        print_modes_json(&b, &basis)
+    } else {
+        print_modes_table(&b, &basis);
+        Ok(())
+    }
+}
+
+/// The modes as pretty JSON on stdout.
+fn print_modes_json(b: &PreparedBridge, basis: &ModalBasis) -> anyhow::Result<()> {
+    let modes: Vec<serde_json::Value> = basis
+        .modes
+        .iter()
+        .map(|m| {
+            serde_json::json!({
+                "index": m.index, "frequency_hz": m.frequency_hz, "direction": m.direction.name(),
+                "damping_ratio": m.damping_ratio,
+                "effective_mass_kg": {"x": m.effective_mass[0], "y": m.effective_mass[1], "z": m.effective_mass[2]},
+            })
+        })
+        .collect();
+    let doc = serde_json::json!({"dofs": b.assembled.dof_map.len(), "modes": modes,
+        "total_mass_kg": {"x": basis.total_mass[0], "y": basis.total_mass[1], "z": basis.total_mass[2]}});
+    println!("{}", serde_json::to_string_pretty(&doc)?);
+    Ok(())
+}
+
+/// The modes as a table with effective-mass percentages and their sums.
+fn print_modes_table(b: &PreparedBridge, basis: &ModalBasis) {
+    println!(
+        "{} — {} DOFs",
+        b.model.description,
+        b.assembled.dof_map.len()
+    );
+    println!(
+        "{:>5} {:>11} {:>10} {:<13} {:>7} {:>8} {:>8} {:>8}",
+        "mode", "freq (Hz)", "period (s)", "direction", "ξ (%)", "Mx (%)", "My (%)", "Mz (%)"
+    );
+    let mut cum = [0.0; 3];
+    for m in &basis.modes {
+        let pct: Vec<f64> = (0..3)
+            .map(|d| 100.0 * m.effective_mass[d] / basis.total_mass[d].max(1e-300))
+            .collect();
+        for d in 0..3 {
+            cum[d] += pct[d];
+        }
+        println!(
+            "{:>5} {:>11.4} {:>10.4} {:<13} {:>7.2} {:>8.2} {:>8.2} {:>8.2}",
+            m.index,
+            m.frequency_hz,
+            1.0 / m.frequency_hz,
+            m.direction.name(),
+            100.0 * m.damping_ratio,
+            pct[0],
+            pct[1],
+            pct[2]
+        );
+    }
+    println!(
+        "cumulative effective mass: x {:.1} %, y {:.1} %, z {:.1} %",
+        cum[0], cum[1], cum[2]
+    );
+}
+
+/// `vbcv static`: mid-span deflections under the case's point loads or
+/// parked vehicles.
+fn static_deflection(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
+    let (case, b) = load_prepared(file)?;
+    let (loads, what) = static_loads(&case, &b);
+    if loads.is_empty() {
+        anyhow::bail!(VbcvError::Invalid {
+            file: file.to_path_buf(),
+            key: "case.point_loads".into(),
+            value: "[]".into(),
+            reason: "nothing to load: add [[case.point_loads]] or [[case.vehicles]]".into()
+        });
+    }
+    let f = rail_load_vector(&b.model, &b.assembled, &loads).map_err(|r| r.in_file(file))?;
+    let r = solve_static(&b.model, &b.assembled, &f)?;
+    let total: f64 = loads.iter().map(|l| l.vertical).sum();
+    if json {
+        let doc = serde_json::json!({
+            "loads": what, "total_vertical_load_n": total,
+            "midspan_vert_disp_m": r.midspan_vert_disp_m, "midspan_lat_disp_m": r.midspan_lat_disp_m,
+            "span_m": b.model.span,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    println!("{} — static, {}", b.model.description, what);
+    println!("total vertical load {:.1} kN", total / 1e3);
+    for (i, (v, l)) in r
+        .midspan_vert_disp_m
+        .iter()
+        .zip(&r.midspan_lat_disp_m)
+        .enumerate()
+    {
+        println!(
+            "line {}: mid-span vertical {:+.3} mm (L/{:.0}), lateral {:+.3} mm",
+            i + 1,
+            v * 1e3,
+            b.model.span / v.abs().max(1e-300),
+            l * 1e3
+        );
+    }
+    Ok(())
+}
+
+/// `vbcv run`: one coupled simulation with its histories, summary and
+/// plots.
+fn run_case(file: &std::path::Path, out: &std::path::Path, sample: u64) -> anyhow::Result<()> {
+    let (case, b) = load_prepared(file)?;
+    let setup = vbcv::run::setup_run(&case, &b, vbcv::run::RunOptions::default())?;
+    for w in &setup.warnings {
+        eprintln!("warning: {w}");
+    }
+    let key = vbcv::excitation::seeding::SampleKey::single(case.seed, sample);
+    let inputs = vbcv::run::RunInputs::draw(&case, &b, &setup, key)?;
+    // Every input is read and valid: only now create the output
+    // folder, and check it is writable before the long part.
+    vbcv::io::run_output::ensure_writable(out)?;
+    let r = vbcv::run::execute(&case, &b, &setup, &inputs, true)?;
+    let summary = vbcv::run::summary_json(&case, &setup, &r);
+    let loaded = case
+        .vehicles
+        .first()
+        .map(|v| v.line as usize - 1)
+        .unwrap_or(0);
+    let meta = vec![
+        (
+            "engine".to_string(),
+            format!("vbcv {}", env!("CARGO_PKG_VERSION")),
+        ),
+        ("case".to_string(), case.name.clone()),
+        ("sample".to_string(), sample.to_string()),
+        (
+            "units".to_string(),
+            "SI; y up, z lateral; accelerations absolute".to_string(),
+        ),
+    ];
+    let files = vbcv::io::run_output::write_run_outputs(
+        out,
+        &r.history,
+        loaded,
+        case.vehicles.len(),
+        &r.limits,
+        &summary,
+        &meta,
+    )?;
+    println!(
+        "{}: {} in {:.2} s for {:.2} s simulated ({} steps, {} bridge modes)",
+        case.name,
+        summary["status"].as_str().unwrap_or("?"),
+        r.wall_time_s,
+        setup.duration,
+        setup.steps,
+        setup.basis.len()
+    );
+    for (name, v) in vbcv::safety::verdicts(&r.envelope, &r.limits).0 {
+        println!(
+            "  {:<28} {:>12.5e}  limit {:>10.4e}  {}",
+            name,
+            v.value,
+            v.limit,
+            if v.value.is_nan() {
+                "not computed"
+            } else if v.ok {
+                "ok"
+            } else {
+                "EXCEEDED"
+            }
+        );
+    }
+    for f in files {
+        println!("  wrote {}", f.display());
+    }
+    if let vbcv::solver::coupled::RunStatus::Diverged { t, reason } = &r.status {
+        eprintln!("warning: the run diverged at t = {t:.4} s: {reason}");
+    }
+    Ok(())
+}
+
+/// `vbcv excitation`: one sample of every excitation, to Parquet and SVG.
+fn excitation(file: &std::path::Path, out: &std::path::Path, sample: u64) -> anyhow::Result<()> {
+    use vbcv::excitation::sample::{ExcitationGeometry, draw_excitations};
+    let case = load_case(file)?;
+    let g = ExcitationGeometry::from_case(&case)?;
+    let s = draw_excitations(
+        &case,
+        &g,
+        vbcv::excitation::seeding::SampleKey::single(case.seed, sample),
+    )?;
+    print_wrote(vbcv::io::excitation_report::write_excitation_report(
+        &case, &g, &s, out,
+    )?)
+}
+
+/// `vbcv sweep`: plan, set up, estimate and (unless `--dry-run`) run a
+/// sweep. The checks run in this order so the first bad argument named is
+/// the same as it always was.
+fn sweep(
+    file: &std::path::Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    shard: &str,
+    resume: bool,
+    dry_run: bool,
+) -> anyhow::Result<()> {
+    let plan = vbcv::sweep::plan_sweep(file)?;
+    let (si, sn) = parse_shard(shard, file)?;
+    let opts = vbcv::sweep::SweepOptions {
+        out: out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name)),
+        threads,
+        shard: (si, sn),
+        resume,
+        progress: true,
+    };
+    if threads == Some(0) {
+        anyhow::bail!(VbcvError::Invalid {
+            file: file.to_path_buf(),
+            key: "--threads".into(),
+            value: "0".into(),
+            reason: "at least one thread (leave --threads out for all cores)".into(),
+        });
+    }
+    print_sweep_plan(&plan, (si, sn));
+    // Every structure and every cell's run is set up and checked
+    // before anything is written.
+    let prepared = vbcv::sweep::prepare_sweep(&plan)?;
+    for w in &prepared.warnings {
+        eprintln!("warning: {w}");
+    }
+    // Estimate from one probe sample of the first cell, excitation
+    // generation included, scaled by each cell's step count.
+    let probe = vbcv::sweep::probe_sample(&plan, &prepared)?;
+    let threads_n = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let est = vbcv::sweep::estimate_seconds(&plan, &prepared, probe, threads_n, (si, sn));
+    eprintln!(
+        "estimate: {:.2} s per sample (cell 0), about {} on {} thread(s) ({} structure(s) set up in {:.1} s)",
+        probe,
+        human_duration(est),
+        threads_n,
+        prepared.structures_count,
+        prepared.setup_time_s
+    );
+    if dry_run {
+        return Ok(());
+    }
+    let o = vbcv::sweep::run_prepared(&plan, &prepared, &opts)?;
+    println!(
+        "{}: {} samples run, {} resumed, {} failed, in {:.1} s ({:.2} samples/s)",
+        plan.name,
+        o.samples_run,
+        o.samples_resumed,
+        o.failed,
+        o.wall_time_s,
+        o.samples_run as f64 / o.wall_time_s.max(1e-9)
+    );
+    for n in &o.notes {
+        eprintln!("note: {n}");
+    }
+    for f in o.files {
+        println!("  wrote {}", f.display());
+    }
+    Ok(())
+}
+
+/// The plan line on stderr: cells × samples (and this shard's share), or
+/// the adaptive / speed-limit sample range.
+fn print_sweep_plan(plan: &vbcv::sweep::SweepPlan, (si, sn): (usize, usize)) {
+    let total = plan.cells.len() as u64 * plan.samples;
+    let mine = total / sn as u64 + u64::from((si as u64) < total % sn as u64);
+    if plan.sampling.is_adaptive() || plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
+        eprintln!(
+            "{}: {} cells, {}–{} samples per cell in rounds{}, seed {} (the estimate below is for every cell at the most)",
+            plan.name,
+            plan.cells.len(),
+            plan.sampling.min,
+            plan.sampling.max,
+            if plan.mode == vbcv::sweep::SweepMode::SpeedLimit {
+                "; speed-limit search"
+            } else {
+                ""
+            },
+            plan.seed
+        );
+    } else {
+        eprintln!(
+            "{}: {} cells × {} samples = {} samples ({} in shard {}/{}), seed {}",
+            plan.name,
+            plan.cells.len(),
+            plan.samples,
+            total,
+            mine,
+            si,
+            sn,
+            plan.seed
+        );
+    }
+}
+
+/// `vbcv export-model`: the assembled model as JSON, to stdout or a file
+/// (written to a temporary name and renamed, so a reader never sees half).
+fn export_model(file: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let (_case, b) = load_prepared(file)?;
+    let doc = vbcv::io::export::model_json(&b.model, &b.assembled);
+    let text = serde_json::to_string_pretty(&doc)?;
+    let Some(p) = out else {
+        println!("{text}");
+        return Ok(());
+    };
+    let tmp = p.with_extension("json.tmp");
+    std::fs::write(&tmp, text.as_bytes())
+        .map_err(|source| VbcvError::Io {
+            path: tmp.clone(),
+            source,
+        })
+        .with_context(|| format!("writing {}", p.display()))?;
+    std::fs::rename(&tmp, &p).map_err(|source| VbcvError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    eprintln!("wrote {}", p.display());
+    Ok(())
 }
 
 /// `vbcv converge`: the probe of a case, or of the cells a grid's sweep

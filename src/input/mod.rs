@@ -820,7 +820,46 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
         }
     }
     let lines = line_count(&raw.bridge);
-    let s = &raw.solver;
+    validate_solver(&raw.solver, file)?;
+    let vehicles = raw
+        .vehicles
+        .iter()
+        .enumerate()
+        .map(|(i, t)| vehicle_from_table(t, i, file))
+        .collect::<Result<Vec<_>>>()?;
+    validate_vehicles(&vehicles, lines, file)?;
+    let point_loads = validate_point_loads(&raw.point_loads, lines, file)?;
+    let name = raw.name.clone().unwrap_or_else(|| {
+        file.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "case".into())
+    });
+    let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let track = validate_track(raw.track.clone(), &base, file)?;
+    if let Some(w) = &raw.wind {
+        w.validate()
+            .map_err(|e| Refusal::new("case.wind", "(see reason)", e.to_string()).in_file(file))?;
+    }
+    let seismic = validate_seismic(raw.seismic.clone(), &base, file)?;
+    Ok(Case {
+        name,
+        source: file.to_path_buf(),
+        bridge: raw.bridge,
+        vehicles,
+        point_loads,
+        solver: raw.solver,
+        seed: raw.seed,
+        track,
+        hunting: raw.hunting,
+        wind: raw.wind,
+        seismic,
+        limits: crate::safety::LimitOverrides::default(),
+    })
+}
+
+/// `[case.solver]`: positive steps and frequencies, the elastic contact's
+/// constants, and an unconditionally stable Newmark (γ, β).
+fn validate_solver(s: &SolverParams, file: &Path) -> Result<()> {
     let pos = |k: &str, v: f64| {
         if v > 0.0 && v.is_finite() {
             Ok(())
@@ -905,22 +944,23 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
     if !(s.newmark_gamma >= 0.5 && s.newmark_beta >= 0.25 * (0.5 + s.newmark_gamma).powi(2) - 1e-12)
     {
         return Err(Refusal::new(
-            "case.solver.newmark_beta",
-            s.newmark_beta,
-            format!(
-                "Newmark is unconditionally stable only for γ ≥ 1/2 and β ≥ (γ + 1/2)²/4 = {:.4} (γ = {})",
-                0.25 * (0.5 + s.newmark_gamma).powi(2),
-                s.newmark_gamma
-            ),
-        )
-        .in_file(file));
+        "case.solver.newmark_beta",
+        s.newmark_beta,
+        format!(
+            "Newmark is unconditionally stable only for γ ≥ 1/2 and β ≥ (γ + 1/2)²/4 = {:.4} (γ = {})",
+            0.25 * (0.5 + s.newmark_gamma).powi(2),
+            s.newmark_gamma
+        ),
+    )
+    .in_file(file));
     }
-    let vehicles = raw
-        .vehicles
-        .iter()
-        .enumerate()
-        .map(|(i, t)| vehicle_from_table(t, i, file))
-        .collect::<Result<Vec<_>>>()?;
+    Ok(())
+}
+
+/// `[[case.vehicles]]` after parsing: speed, line, stopping, entry and the
+/// model's own parameters.
+fn validate_vehicles(vehicles: &[VehicleSpec], lines: usize, file: &Path) -> Result<()> {
+    let f = |r: Refusal| r.in_file(file);
     for (i, v) in vehicles.iter().enumerate() {
         let k = |f: &str| format!("case.vehicles[{i}].{f}");
         if !(v.speed > 0.0 && v.speed.is_finite()) {
@@ -984,8 +1024,18 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             }
         }
     }
+    Ok(())
+}
+
+/// `[[case.point_loads]]`: each load on an existing line, finite, split
+/// between the rails it names.
+fn validate_point_loads(
+    raw: &[RawPointLoad],
+    lines: usize,
+    file: &Path,
+) -> Result<Vec<crate::reduction::statics::RailPointLoad>> {
     let mut point_loads = Vec::new();
-    for (i, p) in raw.point_loads.iter().enumerate() {
+    for (i, p) in raw.iter().enumerate() {
         let k = |f: &str| format!("case.point_loads[{i}].{f}");
         if p.line == 0 || p.line as usize > lines {
             return Err(
@@ -1017,13 +1067,16 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             });
         }
     }
-    let name = raw.name.clone().unwrap_or_else(|| {
-        file.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "case".into())
-    });
-    let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut track = raw.track.clone();
+    Ok(point_loads)
+}
+
+/// `[case.track]`: the band of a standard spectrum, positive steps, the
+/// shapes, and a profile file resolved against the case's folder.
+fn validate_track(
+    mut track: Option<TrackSpec>,
+    base: &Path,
+    file: &Path,
+) -> Result<Option<TrackSpec>> {
     if let Some(t) = &mut track {
         if t.irregularity == IrregularityKind::China60kgSeamless {
             crate::excitation::track::validate_band(
@@ -1065,11 +1118,16 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             t.profile_csv = Some(resolved);
         }
     }
-    if let Some(w) = &raw.wind {
-        w.validate()
-            .map_err(|e| Refusal::new("case.wind", "(see reason)", e.to_string()).in_file(file))?;
-    }
-    let mut seismic = raw.seismic.clone();
+    Ok(track)
+}
+
+/// `[case.seismic]`: the PGA, the records (resolved against the case's
+/// folder, or the synthetic generator's parameters) and the onset.
+fn validate_seismic(
+    mut seismic: Option<SeismicSpec>,
+    base: &Path,
+    file: &Path,
+) -> Result<Option<SeismicSpec>> {
     if let Some(s) = &mut seismic {
         if !(s.pga_g >= 0.0 && s.pga_g.is_finite()) {
             return Err(Refusal::new(
@@ -1118,20 +1176,7 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
             return Err(Refusal::new("case.seismic.onset", t, "must be finite").in_file(file));
         }
     }
-    Ok(Case {
-        name,
-        source: file.to_path_buf(),
-        bridge: raw.bridge,
-        vehicles,
-        point_loads,
-        solver: raw.solver,
-        seed: raw.seed,
-        track,
-        hunting: raw.hunting,
-        wind: raw.wind,
-        seismic,
-        limits: crate::safety::LimitOverrides::default(),
-    })
+    Ok(seismic)
 }
 
 /// Read, parse and validate a case file.
