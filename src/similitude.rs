@@ -384,12 +384,6 @@ pub struct ScaledCase {
 pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase> {
     let file = &case.source;
     let s = Similitude::from_scale(scale).map_err(|r| r.in_file(file))?;
-    let refuse = |key: &str, value: String, reason: String| VbcvError::Invalid {
-        file: file.clone(),
-        key: key.into(),
-        value,
-        reason,
-    };
     let mut files = Vec::new();
     let mut root = Map::new();
     let mut c = Map::new();
@@ -399,15 +393,75 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
     );
     c.insert("seed".into(), Value::from(case.seed));
 
-    // Bridge.
+    // The sections in the order of the checks: the first refusal named is
+    // the first unscalable section of the case.
     let bridge = match &case.bridge {
         BridgeSpec::ActTruss(p) => BridgeSpec::ActTruss(Box::new(s.act_truss(p))),
         BridgeSpec::Beam(p) => BridgeSpec::Beam(s.beam(p)),
         BridgeSpec::Explicit(e) => BridgeSpec::Explicit(Box::new(s.explicit(e))),
     };
     c.insert("bridge".into(), to_value(&bridge)?);
+    c.insert("vehicles".into(), scale_vehicles(case, &s)?);
+    let loads = scale_point_loads(case, &s);
+    if !loads.is_empty() {
+        c.insert("point_loads".into(), Value::Array(loads));
+    }
+    c.insert("solver".into(), to_value(&scale_solver(case, &s)?)?);
+    c.insert("hunting".into(), to_value(&scale_hunting(case, &s)?)?);
+    if let Some(t) = &case.track {
+        c.insert("track".into(), to_value(&scale_track(t, file, &s)?)?);
+    }
+    if let Some(w) = &case.wind {
+        return Err(refuse(
+            file,
+            "case.wind.mean_speed",
+            w.mean_speed.to_string(),
+            format!(
+                "turbulent wind cannot be scaled exactly: the wind points are spaced at a fixed {} m and the log law refers to a fixed 10 m height, so the model would draw a different random field, not the prototype's scaled by c_v; remove [case.wind] to scale the case",
+                crate::excitation::sample::WIND_POINT_SPACING
+            ),
+        ));
+    }
+    if let Some(sp) = &case.seismic {
+        let (sp2, record_file) = scale_seismic(sp, file, &s, scale, aux_stem)?;
+        files.push(record_file);
+        c.insert("seismic".into(), to_value(&sp2)?);
+    }
 
-    // Vehicles.
+    root.insert("case".into(), Value::Object(c));
+    let limits = Limits::resolve_with_bearings(
+        match &case.bridge {
+            BridgeSpec::ActTruss(p) => p.span,
+            BridgeSpec::Beam(p) => p.span,
+            BridgeSpec::Explicit(e) => e.span,
+        },
+        crate::run::bearing_capacity(case),
+        &case.limits,
+    )
+    .map_err(|r| r.in_file(file))?;
+    root.insert("limits".into(), to_value(&s.limits(&limits))?);
+
+    let mut toml = format!(
+        "# 1:{scale} scale model of {} (vbcv similitude, paper Table 2: c_l = 1/{scale}, c_E = 1,\n# c_m = c_l², c_k = c_l, c_c = c_l^1.5, c_t = c_v = c_l^0.5, c_a = 1)\n",
+        file.display()
+    );
+    emit_table(&mut toml, "", &root);
+    Ok(ScaledCase { toml, files })
+}
+
+/// The typed refusal of a section that cannot be scaled exactly.
+fn refuse(file: &Path, key: &str, value: String, reason: String) -> VbcvError {
+    VbcvError::Invalid {
+        file: file.to_path_buf(),
+        key: key.into(),
+        value,
+        reason,
+    }
+}
+
+/// `[[case.vehicles]]` scaled: each model's parameters by Table 2, speeds
+/// by c_v, positions by c_l, decelerations by c_a.
+fn scale_vehicles(case: &Case, s: &Similitude) -> Result<Value> {
     let mut vehicles = Vec::new();
     for v in &case.vehicles {
         let model = match &v.model {
@@ -442,11 +496,12 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
         );
         vehicles.push(Value::Object(t));
     }
-    c.insert("vehicles".into(), Value::Array(vehicles));
+    Ok(Value::Array(vehicles))
+}
 
-    // Static point loads, one per rail as validated.
-    let loads: Vec<Value> = case
-        .point_loads
+/// Static point loads scaled, one per rail as validated.
+fn scale_point_loads(case: &Case, s: &Similitude) -> Vec<Value> {
+    case.point_loads
         .iter()
         .map(|p| {
             let mut t = Map::new();
@@ -466,12 +521,12 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
             );
             Value::Object(t)
         })
-        .collect();
-    if !loads.is_empty() {
-        c.insert("point_loads".into(), Value::Array(loads));
-    }
+        .collect()
+}
 
-    // Solver.
+/// `[case.solver]` scaled: times by c_t, frequencies by 1/c_t, lengths by
+/// c_l, and the elastic contact's constants (see [`scale_elastic`]).
+fn scale_solver(case: &Case, s: &Similitude) -> Result<crate::input::SolverParams> {
     let mut solver = case.solver;
     solver.dt *= s.time();
     solver.duration = solver.duration.map(|d| d * s.time());
@@ -497,52 +552,65 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
     solver.approach_transition_m *= s.length();
     solver.approach_rail_bending_m = Some(case.solver.rail_bending_m(&case.bridge) * s.length());
     if case.solver.contact == ContactModel::Elastic {
-        // Stiffness c_k, creep coefficient (a force) c_F, radius c_l; the
-        // creep dashpot 2 f₂₂ / v then scales as c_F / c_v = c_c, and the
-        // default W ε / b as c_F / c_l = c_k. The default Hertz stiffness
-        // is not similitude-invariant (δ = G P^{2/3} with a dimensional
-        // G), so the prototype's value is written out, scaled.
-        let proto = solver.elastic;
-        let hertz = match proto.hertz_stiffness {
-            Some(k) => k,
-            None => {
-                let ks: Vec<f64> = case
-                    .vehicles
-                    .iter()
-                    .map(|v| {
-                        let m = crate::run::vehicle_matrices(&v.model, case.solver.gravity);
-                        crate::run::elastic_contact(&m, &v.model, &proto, v.speed).hertz_stiffness
-                    })
-                    .collect();
-                match ks.first() {
-                    Some(&k0) if ks.iter().all(|&k| k == k0) => k0,
-                    _ => {
-                        return Err(refuse(
-                            "case.solver.elastic.hertz_stiffness",
-                            "(default)".into(),
-                            "the vehicles' default Hertz stiffnesses differ (different axle loads or wheels), and the Hertz law is not similitude-invariant: give hertz_stiffness to scale the case".into(),
-                        ));
-                    }
+        scale_elastic(case, &mut solver.elastic, s)?;
+    }
+    Ok(solver)
+}
+
+/// The elastic contact's constants scaled in place. Stiffness c_k, creep
+/// coefficient (a force) c_F, radius c_l; the creep dashpot 2 f₂₂ / v then
+/// scales as c_F / c_v = c_c, and the default W ε / b as c_F / c_l = c_k.
+/// The default Hertz stiffness is not similitude-invariant (δ = G P^{2/3}
+/// with a dimensional G), so the prototype's value is written out, scaled.
+fn scale_elastic(
+    case: &Case,
+    e: &mut crate::input::ElasticContactParams,
+    s: &Similitude,
+) -> Result<()> {
+    let proto = *e;
+    let hertz = match proto.hertz_stiffness {
+        Some(k) => k,
+        None => {
+            let ks: Vec<f64> = case
+                .vehicles
+                .iter()
+                .map(|v| {
+                    let m = crate::run::vehicle_matrices(&v.model, case.solver.gravity);
+                    crate::run::elastic_contact(&m, &v.model, &proto, v.speed).hertz_stiffness
+                })
+                .collect();
+            match ks.first() {
+                Some(&k0) if ks.iter().all(|&k| k == k0) => k0,
+                _ => {
+                    return Err(refuse(
+                        &case.source,
+                        "case.solver.elastic.hertz_stiffness",
+                        "(default)".into(),
+                        "the vehicles' default Hertz stiffnesses differ (different axle loads or wheels), and the Hertz law is not similitude-invariant: give hertz_stiffness to scale the case".into(),
+                    ));
                 }
             }
-        };
-        let e = &mut solver.elastic;
-        e.hertz_stiffness = Some(hertz * s.stiffness());
-        e.wheel_radius *= s.length();
-        e.lateral_creep_coefficient *= s.force();
-        e.gravitational_stiffness = e.gravitational_stiffness.map(|k| k * s.stiffness());
-    }
-    c.insert("solver".into(), to_value(&solver)?);
+        }
+    };
+    e.hertz_stiffness = Some(hertz * s.stiffness());
+    e.wheel_radius *= s.length();
+    e.lateral_creep_coefficient *= s.force();
+    e.gravitational_stiffness = e.gravitational_stiffness.map(|k| k * s.stiffness());
+    Ok(())
+}
 
-    // Hunting: amplitudes are lengths and the wavelengths follow from the
-    // scaled wheel geometry, but the solver differentiates every prescribed
-    // wheel motion with a fixed spatial step, which does not scale.
+/// `[case.hunting]` scaled. Amplitudes are lengths and the wavelengths
+/// follow from the scaled wheel geometry, but the solver differentiates
+/// every prescribed wheel motion with a fixed spatial step, which does not
+/// scale: hunting of a container vehicle is refused.
+fn scale_hunting(case: &Case, s: &Similitude) -> Result<crate::excitation::hunting::HuntingParams> {
     let has_container = case
         .vehicles
         .iter()
         .any(|v| matches!(v.model, VehicleModel::ContainerVehicle(_)));
     if has_container && case.hunting.enabled {
         return Err(refuse(
+            &case.source,
             "case.hunting.enabled",
             "true".into(),
             format!(
@@ -555,120 +623,106 @@ pub fn scale_case(case: &Case, scale: f64, aux_stem: &str) -> Result<ScaledCase>
         hunting.amplitude_mm[0] * s.length(),
         hunting.amplitude_mm[1] * s.length(),
     ];
-    c.insert("hunting".into(), to_value(&hunting)?);
+    Ok(hunting)
+}
 
-    // Track.
-    if let Some(t) = &case.track {
-        if t.irregularity == IrregularityKind::China60kgSeamless {
-            return Err(refuse(
-                "case.track.irregularity",
-                "\"china-60kg-seamless\"".into(),
-                "a stochastic irregularity cannot be scaled exactly: its PSD (Eq. 13, Table 1) is a fixed function of the spatial frequency, so a profile with wavelengths and amplitudes ×c_l is not a sample of it; use a smooth track (irregularity = \"none\" or no [case.track]) to scale the case".into(),
-            ));
-        }
-        let mut t2 = t.clone();
-        t2.band_wavelength_m = [
-            t.band_wavelength_m[0] * s.length(),
-            t.band_wavelength_m[1] * s.length(),
-        ];
-        t2.dx *= s.length();
-        if !t.shapes.is_empty() {
-            return Err(refuse(
-                "case.track.shapes",
-                format!("{} shapes", t.shapes.len()),
-                format!("{PRESCRIBED_STEP_REASON}; remove the shapes to scale the case"),
-            ));
-        }
-        if let Some(p) = &t.profile_csv {
-            return Err(refuse(
-                "case.track.profile_csv",
-                p.display().to_string(),
-                format!("{PRESCRIBED_STEP_REASON}; remove the profile to scale the case"),
-            ));
-        }
-        c.insert("track".into(), to_value(&t2)?);
-    }
-
-    // Wind.
-    if let Some(w) = &case.wind {
+/// `[case.track]` scaled (band and step × c_l); a stochastic irregularity,
+/// shapes and a profile file are refused.
+fn scale_track(
+    t: &crate::input::TrackSpec,
+    file: &Path,
+    s: &Similitude,
+) -> Result<crate::input::TrackSpec> {
+    if t.irregularity == IrregularityKind::China60kgSeamless {
         return Err(refuse(
-            "case.wind.mean_speed",
-            w.mean_speed.to_string(),
-            format!(
-                "turbulent wind cannot be scaled exactly: the wind points are spaced at a fixed {} m and the log law refers to a fixed 10 m height, so the model would draw a different random field, not the prototype's scaled by c_v; remove [case.wind] to scale the case",
-                crate::excitation::sample::WIND_POINT_SPACING
-            ),
+            file,
+            "case.track.irregularity",
+            "\"china-60kg-seamless\"".into(),
+            "a stochastic irregularity cannot be scaled exactly: its PSD (Eq. 13, Table 1) is a fixed function of the spatial frequency, so a profile with wavelengths and amplitudes ×c_l is not a sample of it; use a smooth track (irregularity = \"none\" or no [case.track]) to scale the case".into(),
         ));
     }
+    let mut t2 = t.clone();
+    t2.band_wavelength_m = [
+        t.band_wavelength_m[0] * s.length(),
+        t.band_wavelength_m[1] * s.length(),
+    ];
+    t2.dx *= s.length();
+    if !t.shapes.is_empty() {
+        return Err(refuse(
+            file,
+            "case.track.shapes",
+            format!("{} shapes", t.shapes.len()),
+            format!("{PRESCRIBED_STEP_REASON}; remove the shapes to scale the case"),
+        ));
+    }
+    if let Some(p) = &t.profile_csv {
+        return Err(refuse(
+            file,
+            "case.track.profile_csv",
+            p.display().to_string(),
+            format!("{PRESCRIBED_STEP_REASON}; remove the profile to scale the case"),
+        ));
+    }
+    Ok(t2)
+}
 
-    // Ground motion.
-    if let Some(sp) = &case.seismic {
-        let record = match &sp.record {
-            RecordSpec::One(r) => r.clone(),
-            RecordSpec::List(v) => {
-                return Err(refuse(
-                    "case.seismic.record",
-                    format!("{v:?}"),
-                    "a list of records is not scaled: scale a case with one record per record"
-                        .into(),
-                ));
-            }
-        };
-        if record == SYNTHETIC {
+/// `[case.seismic]` scaled: one record file read and written again with
+/// its time axis × c_t (accelerations unchanged, c_a = 1) as
+/// `<aux_stem>.record.txt`, and the onset time × c_t. Returns the scaled
+/// section and the record file (name, contents). A list of records and a
+/// synthetic motion are refused.
+fn scale_seismic(
+    sp: &crate::input::SeismicSpec,
+    file: &Path,
+    s: &Similitude,
+    scale: f64,
+    aux_stem: &str,
+) -> Result<(crate::input::SeismicSpec, (String, String))> {
+    let record = match &sp.record {
+        RecordSpec::One(r) => r.clone(),
+        RecordSpec::List(v) => {
             return Err(refuse(
+                file,
                 "case.seismic.record",
-                "\"synthetic\"".into(),
-                "a synthetic ground motion is not scaled (scaling its generator's parameters is not verified to reproduce the prototype's sample); give the motion as a record file, whose time axis is scaled by c_t".into(),
+                format!("{v:?}"),
+                "a list of records is not scaled: scale a case with one record per record".into(),
             ));
         }
-        let path = Path::new(&record);
-        let is_at2 = path
-            .extension()
-            .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));
-        let rec: GroundMotion = if is_at2 {
-            read_at2(path)
-        } else {
-            read_two_column(path)
-        }
-        .map_err(|e| refuse("case.seismic.record", record.clone(), e.to_string()))?;
-        let mut text = format!(
-            "# {} scaled by vbcv similitude 1:{scale}: time × c_t = {:?}, acceleration × c_a = 1\ntime_s acceleration_g\n",
-            rec.name,
-            s.time()
-        );
-        let dt = rec.dt * s.time();
-        for (i, a) in rec.acceleration.iter().enumerate() {
-            text.push_str(&format!("{:?} {:?}\n", i as f64 * dt, a / G));
-        }
-        let name = format!("{aux_stem}.record.txt");
-        let mut sp2 = sp.clone();
-        sp2.record = RecordSpec::One(name.clone());
-        if let SeismicOnset::Time(t) = sp.onset {
-            sp2.onset = SeismicOnset::Time(t * s.time());
-        }
-        files.push((name, text));
-        c.insert("seismic".into(), to_value(&sp2)?);
+    };
+    if record == SYNTHETIC {
+        return Err(refuse(
+            file,
+            "case.seismic.record",
+            "\"synthetic\"".into(),
+            "a synthetic ground motion is not scaled (scaling its generator's parameters is not verified to reproduce the prototype's sample); give the motion as a record file, whose time axis is scaled by c_t".into(),
+        ));
     }
-
-    root.insert("case".into(), Value::Object(c));
-    let limits = Limits::resolve_with_bearings(
-        match &case.bridge {
-            BridgeSpec::ActTruss(p) => p.span,
-            BridgeSpec::Beam(p) => p.span,
-            BridgeSpec::Explicit(e) => e.span,
-        },
-        crate::run::bearing_capacity(case),
-        &case.limits,
-    )
-    .map_err(|r| r.in_file(file))?;
-    root.insert("limits".into(), to_value(&s.limits(&limits))?);
-
-    let mut toml = format!(
-        "# 1:{scale} scale model of {} (vbcv similitude, paper Table 2: c_l = 1/{scale}, c_E = 1,\n# c_m = c_l², c_k = c_l, c_c = c_l^1.5, c_t = c_v = c_l^0.5, c_a = 1)\n",
-        file.display()
+    let path = Path::new(&record);
+    let is_at2 = path
+        .extension()
+        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("at2"));
+    let rec: GroundMotion = if is_at2 {
+        read_at2(path)
+    } else {
+        read_two_column(path)
+    }
+    .map_err(|e| refuse(file, "case.seismic.record", record.clone(), e.to_string()))?;
+    let mut text = format!(
+        "# {} scaled by vbcv similitude 1:{scale}: time × c_t = {:?}, acceleration × c_a = 1\ntime_s acceleration_g\n",
+        rec.name,
+        s.time()
     );
-    emit_table(&mut toml, "", &root);
-    Ok(ScaledCase { toml, files })
+    let dt = rec.dt * s.time();
+    for (i, a) in rec.acceleration.iter().enumerate() {
+        text.push_str(&format!("{:?} {:?}\n", i as f64 * dt, a / G));
+    }
+    let name = format!("{aux_stem}.record.txt");
+    let mut sp2 = sp.clone();
+    sp2.record = RecordSpec::One(name.clone());
+    if let SeismicOnset::Time(t) = sp.onset {
+        sp2.onset = SeismicOnset::Time(t * s.time());
+    }
+    Ok((sp2, (name, text)))
 }
 
 /// Scale a case (see [`scale_case`]) and write it to `out`, with its

@@ -351,23 +351,46 @@ impl ActTrussParams {
                 extra_mass_per_length: extra,
             });
         }
-        let r = p.mesh_refinement;
-        let np = p.panels;
-        let dx = p.span / np as f64;
-        let y_bot = p.column_height;
-        let y_top = y_bot + p.depth;
-        let zt = [-p.truss_spacing / 2.0, p.truss_spacing / 2.0];
-        let horiz = [0.0, 1.0, 0.0];
+        let g = self.geometry();
         // Panel-point nodes of both trusses.
         let mut bot = [vec![], vec![]];
         let mut top = [vec![], vec![]];
         for t in 0..2 {
-            for i in 0..=np {
-                let x = dx * i as f64;
-                bot[t].push(b.m.add_node([x, y_bot, zt[t]]));
-                top[t].push(b.m.add_node([x, y_top, zt[t]]));
+            for i in 0..=g.np {
+                let x = g.dx * i as f64;
+                bot[t].push(b.m.add_node([x, g.y_bot, g.zt[t]]));
+                top[t].push(b.m.add_node([x, g.y_top, g.zt[t]]));
             }
         }
+        // In this order, so the node and element numbering is the one the
+        // committed results were computed with.
+        self.build_deck(&mut b, &g, &top);
+        self.build_chord_supports(&mut b, &g, &bot);
+        self.build_trusses(&mut b, &g, &bot, &top);
+        self.build_supports(&mut b, &g, &bot);
+        b.m
+    }
+
+    /// The dimensions the members are laid out on.
+    fn geometry(&self) -> Geometry {
+        let p = self;
+        Geometry {
+            r: p.mesh_refinement,
+            np: p.panels,
+            dx: p.span / p.panels as f64,
+            y_bot: p.column_height,
+            y_top: p.column_height + p.depth,
+            zt: [-p.truss_spacing / 2.0, p.truss_spacing / 2.0],
+        }
+    }
+
+    /// Cross beams at each panel point through the rail and track-centre
+    /// deck nodes, the stringers (rails) between them, and each line's
+    /// mid-span reference node.
+    fn build_deck(&self, b: &mut Builder, g: &Geometry, top: &[Vec<usize>; 2]) {
+        let p = self;
+        let (r, np, dx, y_top) = (g.r, g.np, g.dx, g.y_top);
+        let horiz = [0.0, 1.0, 0.0];
         // Deck positions across: trusses, rails and track centres.
         let half_c = p.contact_point_distance / 2.0;
         // (z, the rail there if any, the track centre there if any)
@@ -423,6 +446,13 @@ impl ActTrussParams {
         b.m.rails
             .sort_by_key(|rl| (rl.line, rl.side == RailSide::Right));
         b.m.midspan_nodes = midspan.to_vec();
+    }
+
+    /// Each line's chord supports: the bottom-chord ends, weighted across
+    /// to the line's track centre.
+    fn build_chord_supports(&self, b: &mut Builder, g: &Geometry, bot: &[Vec<usize>; 2]) {
+        let p = self;
+        let (np, zt) = (g.np, g.zt);
         // The chord of each line: the truss ends over the bearings (or
         // column tops), interpolated across to the line's track centre,
         // each end with weight ½ (the mid-span node is at L/2).
@@ -438,6 +468,19 @@ impl ActTrussParams {
                 w
             })
             .collect();
+    }
+
+    /// The two main Warren trusses (chords, diagonals, verticals) and the
+    /// lateral bracing, struts and cross frames between them.
+    fn build_trusses(
+        &self,
+        b: &mut Builder,
+        g: &Geometry,
+        bot: &[Vec<usize>; 2],
+        top: &[Vec<usize>; 2],
+    ) {
+        let (r, np) = (g.r, g.np);
+        let horiz = [0.0, 1.0, 0.0];
         // Main trusses.
         for t in 0..2 {
             for i in 0..np {
@@ -485,6 +528,14 @@ impl ActTrussParams {
             };
             b.truss(a, c, sec::BRACING, "cross-frame");
         }
+    }
+
+    /// Fixed column bases, columns, cap beams and, on LRB supports, the
+    /// bearing links between column heads and the bottom chords.
+    fn build_supports(&self, b: &mut Builder, g: &Geometry, bot: &[Vec<usize>; 2]) {
+        let p = self;
+        let (r, np, dx, y_bot, zt) = (g.r, g.np, g.dx, g.y_bot, g.zt);
+        let horiz = [0.0, 1.0, 0.0];
         // Column braces, cap beams and bearings.
         for (end, i) in [(0usize, 0usize), (1, np)] {
             let x = dx * i as f64;
@@ -527,7 +578,6 @@ impl ActTrussParams {
             }
             b.frame_chain(heads[0], heads[1], 2 * r, sec::CAP, horiz, "cap-beam");
         }
-        b.m
     }
 }
 
@@ -549,6 +599,22 @@ pub fn set_lrb_dashpots(model: &mut FeModel, lrb: &LrbParams, isolated_omega: f6
             damping[2] = c;
         }
     }
+}
+
+/// The layout dimensions of the act-truss, derived from its parameters.
+struct Geometry {
+    /// Mesh refinement: elements per member.
+    r: usize,
+    /// Panels along the span.
+    np: usize,
+    /// Panel length (m).
+    dx: f64,
+    /// Height of the bottom chords (m).
+    y_bot: f64,
+    /// Height of the top chords and deck (m).
+    y_top: f64,
+    /// z of the two trusses (m).
+    zt: [f64; 2],
 }
 
 struct Builder {

@@ -250,6 +250,26 @@ impl ExplicitModel {
             },
             ..FeModel::default()
         };
+        // The sections in the order of the checks, so the first bad key
+        // named is the first in the file's own order of tables.
+        let ids = self.build_nodes(prefix, &mut m)?;
+        let (mats, secs) = self.build_materials_sections(prefix, &mut m)?;
+        self.build_elements(prefix, &mut m, &ids, &mats, &secs)?;
+        self.build_links(prefix, &mut m, &ids)?;
+        self.build_masses_supports(prefix, &mut m, &ids)?;
+        self.build_rails(prefix, &mut m, &ids)?;
+        if m.nodes.is_empty() {
+            return Err(Refusal::new(
+                format!("{prefix}.nodes"),
+                "[]",
+                "the model has no nodes",
+            ));
+        }
+        Ok(m)
+    }
+
+    /// `nodes`: finite coordinates and unique ids; returns id → index.
+    fn build_nodes(&self, prefix: &str, m: &mut FeModel) -> Result<HashMap<i64, usize>, Refusal> {
         let mut ids = HashMap::new();
         for (i, n) in self.nodes.iter().enumerate() {
             for (c, v) in [("x", n.x), ("y", n.y), ("z", n.z)] {
@@ -273,11 +293,17 @@ impl ExplicitModel {
                 position: [n.x, n.y, n.z],
             });
         }
-        let node = |key: String, id: i64| -> Result<usize, Refusal> {
-            ids.get(&id)
-                .copied()
-                .ok_or_else(|| Refusal::new(key, id, "no node has this id"))
-        };
+        Ok(ids)
+    }
+
+    /// `materials` and `sections`: positive moduli and areas, unique names;
+    /// returns name → index for each.
+    #[allow(clippy::type_complexity)]
+    fn build_materials_sections(
+        &self,
+        prefix: &str,
+        m: &mut FeModel,
+    ) -> Result<(HashMap<String, usize>, HashMap<String, usize>), Refusal> {
         let mut mats = HashMap::new();
         for (i, mt) in self.materials.iter().enumerate() {
             let k = |f: &str| format!("{prefix}.materials[{i}].{f}");
@@ -314,6 +340,21 @@ impl ExplicitModel {
                 extra_mass_per_length: s.extra_mass_per_length,
             });
         }
+        Ok((mats, secs))
+    }
+
+    /// `elements`: two different existing nodes, a named section and
+    /// material; a frame needs positive Iy, Iz, J and gets its default
+    /// orientation vector.
+    fn build_elements(
+        &self,
+        prefix: &str,
+        m: &mut FeModel,
+        ids: &HashMap<i64, usize>,
+        mats: &HashMap<String, usize>,
+        secs: &HashMap<String, usize>,
+    ) -> Result<(), Refusal> {
+        let node = |key: String, id: i64| node_index(ids, key, id);
         for (i, e) in self.elements.iter().enumerate() {
             let k = |f: &str| format!("{prefix}.elements[{i}].{f}");
             let a = node(k("nodes"), e.nodes[0])?;
@@ -367,6 +408,18 @@ impl ExplicitModel {
                 group: e.group.clone().unwrap_or_else(|| "element".into()),
             });
         }
+        Ok(())
+    }
+
+    /// `links`: six-DOF springs and dashpots, or a lead-rubber bearing
+    /// whose linear stiffnesses (and, equivalent-linear, dashpot) they get.
+    fn build_links(
+        &self,
+        prefix: &str,
+        m: &mut FeModel,
+        ids: &HashMap<i64, usize>,
+    ) -> Result<(), Refusal> {
+        let node = |key: String, id: i64| node_index(ids, key, id);
         for (i, l) in self.links.iter().enumerate() {
             let k = |f: &str| format!("{prefix}.links[{i}].{f}");
             let a = node(k("nodes"), l.nodes[0])?;
@@ -416,6 +469,18 @@ impl ExplicitModel {
                 group: format!("link-{}", i + 1),
             });
         }
+        Ok(())
+    }
+
+    /// `masses` and `supports`: lumped masses on nodes, and the fixed DOFs
+    /// by name.
+    fn build_masses_supports(
+        &self,
+        prefix: &str,
+        m: &mut FeModel,
+        ids: &HashMap<i64, usize>,
+    ) -> Result<(), Refusal> {
+        let node = |key: String, id: i64| node_index(ids, key, id);
         for (i, lm) in self.masses.iter().enumerate() {
             let k = |f: &str| format!("{prefix}.masses[{i}].{f}");
             let n = node(k("node"), lm.node)?;
@@ -451,6 +516,18 @@ impl ExplicitModel {
             }
             m.supports.push(Support { node: n, fixed });
         }
+        Ok(())
+    }
+
+    /// `rails` and `midspan_nodes`: each rail's nodes in increasing x,
+    /// joined by frame elements, on a line that `midspan_nodes` names.
+    fn build_rails(
+        &self,
+        prefix: &str,
+        m: &mut FeModel,
+        ids: &HashMap<i64, usize>,
+    ) -> Result<(), Refusal> {
+        let node = |key: String, id: i64| node_index(ids, key, id);
         for (i, r) in self.rails.iter().enumerate() {
             let k = |f: &str| format!("{prefix}.rails[{i}].{f}");
             if r.line == 0 {
@@ -508,13 +585,13 @@ impl ExplicitModel {
                 ));
             }
         }
-        if m.nodes.is_empty() {
-            return Err(Refusal::new(
-                format!("{prefix}.nodes"),
-                "[]",
-                "the model has no nodes",
-            ));
-        }
-        Ok(m)
+        Ok(())
     }
+}
+
+/// The index of the node with this id, or a refusal naming `key`.
+fn node_index(ids: &HashMap<i64, usize>, key: String, id: i64) -> Result<usize, Refusal> {
+    ids.get(&id)
+        .copied()
+        .ok_or_else(|| Refusal::new(key, id, "no node has this id"))
 }
