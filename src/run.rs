@@ -186,6 +186,51 @@ pub fn setup_run_shared(
 ) -> Result<RunSetup> {
     let s = &case.solver;
     let mut warnings = Vec::new();
+    let w_max = check_step_and_band(case, &basis, &modal, &mut warnings)?;
+    let approach = crate::solver::coupled::ApproachJoint {
+        transition: s.approach_transition_m,
+        rail_bending: s.rail_bending_m(&case.bridge),
+    };
+    let mut vehicles = Vec::new();
+    let mut hunting_next = 0usize;
+    let mut t_last: f64 = 0.0;
+    for (i, v) in case.vehicles.iter().enumerate() {
+        let (placed, t_leave) = place_vehicle(
+            case,
+            bridge.model.span,
+            i,
+            v,
+            w_max,
+            &approach,
+            &mut hunting_next,
+            &mut warnings,
+        )?;
+        t_last = t_last.max(t_leave);
+        vehicles.push(placed);
+    }
+    let (duration, steps) = run_length(case, t_last)?;
+    Ok(RunSetup {
+        basis,
+        modal,
+        vehicles,
+        newmark: Newmark::new(s.dt, s.newmark_gamma, s.newmark_beta),
+        steps,
+        duration,
+        warnings,
+        approach,
+    })
+}
+
+/// The step against the highest retained mode (refused above T/5, warned
+/// above T/10) and the cut-off against the deck-acceleration band; returns
+/// the highest retained circular frequency (rad/s).
+fn check_step_and_band(
+    case: &Case,
+    basis: &ModalBasis,
+    modal: &BridgeModal,
+    warnings: &mut Vec<String>,
+) -> Result<f64> {
+    let s = &case.solver;
     // The step must resolve the highest retained mode (docs/DESIGN.md §5).
     let w_max = basis.modes.iter().map(|m| m.omega).fold(0.0, f64::max);
     let t_min = 2.0 * std::f64::consts::PI / w_max;
@@ -223,111 +268,127 @@ pub fn setup_run_shared(
             "the retained modes end at {f_max:.1} Hz, below the deck-acceleration band of {band:.1} Hz (EN 1990 A2.4.4.2.1): the bridge accelerations miss the modes between; raise case.solver.max_frequency_hz to at least {band:.1}"
         ));
     }
-    let span = bridge.model.span;
-    let approach = crate::solver::coupled::ApproachJoint {
-        transition: s.approach_transition_m,
-        rail_bending: s.rail_bending_m(&case.bridge),
-    };
-    let mut vehicles = Vec::new();
-    let mut hunting_next = 0usize;
-    let mut t_last: f64 = 0.0;
-    for (i, v) in case.vehicles.iter().enumerate() {
-        let mut matrices = vehicle_matrices(&v.model, s.gravity);
-        if s.contact == ContactModel::Elastic {
-            if v.stop_position.is_some() {
-                return Err(Refusal::new(
-                    format!("case.vehicles[{i}].stop_position"),
-                    v.stop_position.unwrap_or_default(),
-                    "the elastic contact's creep dashpot 2 f22 / v needs a running speed: brake to a stop only with contact = \"kinematic\"",
-                )
-                .in_file(&case.source));
-            }
-            matrices = elastic_vehicle(&matrices, &v.model, &s.elastic, v.speed);
-            if let Some(fc) = matrices.contact_frequency_hz() {
-                contact_step_check(case, fc, w_max / (2.0 * std::f64::consts::PI))?;
-            }
-        }
-        let sign = match v.direction {
-            RunningDirection::PlusX => 1.0,
-            RunningDirection::MinusX => -1.0,
-        };
-        let offs: Vec<f64> = matrices.wheelsets.iter().map(|w| w.offset).collect();
-        let (front, rear) = (
-            offs.iter().cloned().fold(f64::MIN, f64::max),
-            offs.iter().cloned().fold(f64::MAX, f64::min),
-        );
-        // Time when the last axle has left the bridge, and when the first
-        // reaches it.
-        let (t_leave, t_reach) = if sign > 0.0 {
-            (
-                (span - (v.entry_position + rear)) / v.speed,
-                (0.0 - (v.entry_position + front)) / v.speed,
-            )
-        } else {
-            (
-                (v.entry_position - rear) / v.speed,
-                (v.entry_position - front - span) / v.speed,
-            )
-        };
-        if let Some(d) = s.duration
-            && t_reach > d
-        {
+    Ok(w_max)
+}
+
+/// Vehicle `i` of the case placed on the bridge: its matrices (with the
+/// elastic contact if chosen), kinematics and hunting index, checked to
+/// run on the bridge within the run. Returns it with the time its last
+/// axle leaves the bridge. `hunting_next` counts the container vehicles'
+/// wheelsets so far.
+#[allow(clippy::too_many_arguments)]
+fn place_vehicle(
+    case: &Case,
+    span: f64,
+    i: usize,
+    v: &crate::input::VehicleSpec,
+    w_max: f64,
+    approach: &crate::solver::coupled::ApproachJoint,
+    hunting_next: &mut usize,
+    warnings: &mut Vec<String>,
+) -> Result<(PlacedVehicle, f64)> {
+    let s = &case.solver;
+    let mut matrices = vehicle_matrices(&v.model, s.gravity);
+    if s.contact == ContactModel::Elastic {
+        if v.stop_position.is_some() {
             return Err(Refusal::new(
-                format!("case.vehicles[{i}].entry_position"),
-                v.entry_position,
-                format!("the vehicle reaches the bridge only at t = {t_reach:.2} s, after the end of the run (duration = {d} s)"),
+                format!("case.vehicles[{i}].stop_position"),
+                v.stop_position.unwrap_or_default(),
+                "the elastic contact's creep dashpot 2 f22 / v needs a running speed: brake to a stop only with contact = \"kinematic\"",
             )
             .in_file(&case.source));
         }
-        if t_leave < 0.0 && v.stop_position.is_none() {
-            return Err(Refusal::new(
-                format!("case.vehicles[{i}].entry_position"),
-                v.entry_position,
-                format!(
-                    "the vehicle starts beyond the bridge and never runs on it (direction {:?})",
-                    v.direction
-                ),
-            )
-            .in_file(&case.source));
+        matrices = elastic_vehicle(&matrices, &v.model, &s.elastic, v.speed);
+        if let Some(fc) = matrices.contact_frequency_hz() {
+            contact_step_check(case, fc, w_max / (2.0 * std::f64::consts::PI))?;
         }
-        t_last = t_last.max(t_leave);
-        // A wheelset that starts on the deck or within the joint's reach
-        // starts from the static state while it moves: its first moments
-        // are a start-up transient, not the crossing (docs/DESIGN.md §5).
-        let reach = approach.reach();
-        if v.speed > 0.0
-            && v.stop_position.is_none()
-            && let Some(x) = offs
-                .iter()
-                .map(|o| v.entry_position + sign * o)
-                .find(|&x| x > -reach && x < span + reach)
-        {
-            warnings.push(format!(
-                "vehicle {}: a wheelset starts at x = {x:.2} m, on the deck or within {reach} m of a deck end: the run starts from the static state, so its first moments are a start-up transient; start the vehicle further back (entry_position)",
-                i + 1
-            ));
-        }
-        let hunting_index = match v.model {
-            VehicleModel::ContainerVehicle(_) => {
-                let h = hunting_next;
-                hunting_next += matrices.wheelsets.len();
-                Some(h)
-            }
-            _ => None,
-        };
-        let stop = v.stop_position.map(|x| (x, v.deceleration));
-        vehicles.push(PlacedVehicle {
-            matrices,
-            kinematics: Kinematics {
-                entry: v.entry_position,
-                speed: v.speed,
-                sign,
-                stop,
-            },
-            line: v.line,
-            hunting_index,
-        });
     }
+    let sign = match v.direction {
+        RunningDirection::PlusX => 1.0,
+        RunningDirection::MinusX => -1.0,
+    };
+    let offs: Vec<f64> = matrices.wheelsets.iter().map(|w| w.offset).collect();
+    let (front, rear) = (
+        offs.iter().cloned().fold(f64::MIN, f64::max),
+        offs.iter().cloned().fold(f64::MAX, f64::min),
+    );
+    // Time when the last axle has left the bridge, and when the first
+    // reaches it.
+    let (t_leave, t_reach) = if sign > 0.0 {
+        (
+            (span - (v.entry_position + rear)) / v.speed,
+            (0.0 - (v.entry_position + front)) / v.speed,
+        )
+    } else {
+        (
+            (v.entry_position - rear) / v.speed,
+            (v.entry_position - front - span) / v.speed,
+        )
+    };
+    if let Some(d) = s.duration
+        && t_reach > d
+    {
+        return Err(Refusal::new(
+            format!("case.vehicles[{i}].entry_position"),
+            v.entry_position,
+            format!("the vehicle reaches the bridge only at t = {t_reach:.2} s, after the end of the run (duration = {d} s)"),
+        )
+        .in_file(&case.source));
+    }
+    if t_leave < 0.0 && v.stop_position.is_none() {
+        return Err(Refusal::new(
+            format!("case.vehicles[{i}].entry_position"),
+            v.entry_position,
+            format!(
+                "the vehicle starts beyond the bridge and never runs on it (direction {:?})",
+                v.direction
+            ),
+        )
+        .in_file(&case.source));
+    }
+    // A wheelset that starts on the deck or within the joint's reach
+    // starts from the static state while it moves: its first moments
+    // are a start-up transient, not the crossing (docs/DESIGN.md §5).
+    let reach = approach.reach();
+    if v.speed > 0.0
+        && v.stop_position.is_none()
+        && let Some(x) = offs
+            .iter()
+            .map(|o| v.entry_position + sign * o)
+            .find(|&x| x > -reach && x < span + reach)
+    {
+        warnings.push(format!(
+            "vehicle {}: a wheelset starts at x = {x:.2} m, on the deck or within {reach} m of a deck end: the run starts from the static state, so its first moments are a start-up transient; start the vehicle further back (entry_position)",
+            i + 1
+        ));
+    }
+    let hunting_index = match v.model {
+        VehicleModel::ContainerVehicle(_) => {
+            let h = *hunting_next;
+            *hunting_next += matrices.wheelsets.len();
+            Some(h)
+        }
+        _ => None,
+    };
+    let stop = v.stop_position.map(|x| (x, v.deceleration));
+    let placed = PlacedVehicle {
+        matrices,
+        kinematics: Kinematics {
+            entry: v.entry_position,
+            speed: v.speed,
+            sign,
+            stop,
+        },
+        line: v.line,
+        hunting_index,
+    };
+    Ok((placed, t_leave))
+}
+
+/// The run's duration (given, or until the last axle of the last vehicle
+/// has left the bridge) and its number of steps.
+fn run_length(case: &Case, t_last: f64) -> Result<(f64, usize)> {
+    let s = &case.solver;
     let duration = match s.duration {
         Some(d) => d,
         None if !case.vehicles.is_empty()
@@ -359,16 +420,7 @@ pub fn setup_run_shared(
                 .in_file(&case.source),
         );
     }
-    Ok(RunSetup {
-        basis,
-        modal,
-        vehicles,
-        newmark: Newmark::new(s.dt, s.newmark_gamma, s.newmark_beta),
-        steps,
-        duration,
-        warnings,
-        approach,
-    })
+    Ok((duration, steps))
 }
 
 /// Run a set-up case on its bridge with the given inputs; `recorder` sees

@@ -718,29 +718,8 @@ pub fn bridge_modal(
     basis: &ModalBasis,
     residual: bool,
 ) -> crate::Result<BridgeModal> {
-    let n = a.dof_map.len();
     let k = basis.len();
-    let mut interface_eqs: Vec<usize> = Vec::new();
-    let mut row_of_eq = vec![usize::MAX; n];
-    let mut add = |node: usize, eqs: &mut Vec<usize>| {
-        for d in [1usize, 2, 4, 5] {
-            if let Some(e) = a.dof_map.eq(node, d)
-                && row_of_eq[e] == usize::MAX
-            {
-                row_of_eq[e] = eqs.len();
-                eqs.push(e);
-            }
-        }
-    };
-    for rail in &model.rails {
-        for &nd in &rail.nodes {
-            add(nd, &mut interface_eqs);
-        }
-    }
-    let n_rail_rows = interface_eqs.len();
-    for &nd in &model.midspan_nodes {
-        add(nd, &mut interface_eqs);
-    }
+    let (interface_eqs, row_of_eq, n_rail_rows) = interface_dofs(model, a);
     let mut rows = vec![0.0; interface_eqs.len() * k];
     for (r, &e) in interface_eqs.iter().enumerate() {
         for s in 0..k {
@@ -748,48 +727,8 @@ pub fn bridge_modal(
         }
     }
     let omega = basis.omegas();
-    let (alpha, beta) = basis.rayleigh;
-    let mut damping: Vec<f64> = omega.iter().map(|w| alpha + beta * w * w).collect();
-    // Bearing dashpots in modal coordinates: ΦᵀC_bΦ.
-    let mut off_diagonal = None;
-    if a.link_damping.compute_nnz() > 0 {
-        let mut cphi = DMatrix::zeros(k, k);
-        let mut col = vec![0.0; n];
-        let mut out = vec![0.0; n];
-        for j in 0..k {
-            for r in 0..n {
-                col[r] = basis.shapes[(r, j)];
-            }
-            sparse_mul(&a.link_damping, &col, &mut out);
-            for i in 0..k {
-                let mut s = 0.0;
-                for r in 0..n {
-                    s += basis.shapes[(r, i)] * out[r];
-                }
-                cphi[(i, j)] = s;
-            }
-        }
-        for s in 0..k {
-            damping[s] += cphi[(s, s)];
-            cphi[(s, s)] = 0.0;
-        }
-        off_diagonal = Some(cphi);
-    }
-    // Participation Γ = Φᵀ M r.
-    let mut participation = [vec![0.0; k], vec![0.0; k]];
-    for (slot, d) in [(0usize, 1usize), (1, 2)] {
-        let mut r = vec![0.0; n];
-        for (e, &(_, dof)) in a.dof_map.dofs.iter().enumerate() {
-            if dof == d {
-                r[e] = 1.0;
-            }
-        }
-        let mut mr = vec![0.0; n];
-        sparse_mul(&a.mass, &r, &mut mr);
-        for s in 0..k {
-            participation[slot][s] = (0..n).map(|i| basis.shapes[(i, s)] * mr[i]).sum();
-        }
-    }
+    let (damping, off_diagonal) = modal_damping(a, basis, &omega);
+    let participation = modal_participation(a, basis);
     let solver = if residual {
         Some(
             SpdSolver::factor(a.stiffness.as_ref())
@@ -798,53 +737,13 @@ pub fn bridge_modal(
     } else {
         None
     };
-    let residual = if let Some(solver) = &solver {
-        let nj = interface_eqs.len();
-        let mut g = vec![0.0; nj * nj];
-        let mut rhs = vec![0.0; n];
-        for (cj, &ej) in interface_eqs.iter().enumerate() {
-            rhs.iter_mut().for_each(|v| *v = 0.0);
-            rhs[ej] = 1.0;
-            solver.solve_in_place(&mut rhs);
-            for (ri, &ei) in interface_eqs.iter().enumerate() {
-                let mut modal = 0.0;
-                for s in 0..k {
-                    modal += rows[ri * k + s] * rows[cj * k + s] / (omega[s] * omega[s]);
-                }
-                g[ri * nj + cj] = rhs[ei] - modal;
-            }
-        }
-        // Symmetrise the round-off.
-        for i in 0..nj {
-            for j in 0..i {
-                let m = 0.5 * (g[i * nj + j] + g[j * nj + i]);
-                g[i * nj + j] = m;
-                g[j * nj + i] = m;
-            }
-        }
-        Some(g)
-    } else {
-        None
-    };
+    let residual = solver
+        .as_ref()
+        .map(|solver| residual_flexibility(solver, &interface_eqs, &rows, &omega, k));
     let (defs, gen_of_row, n_contact_gen) =
         generalised_coordinates(model, a, &row_of_eq, interface_eqs.len(), n_rail_rows);
     let n_gen = defs.len();
-    // Rows of a row-major matrix (`width` columns) combined by the
-    // definitions u_g = Σ d·u_row: the left factor C⁻¹.
-    let combine_rows = |src: &[f64], width: usize| {
-        let mut out = vec![0.0; n_gen * width];
-        for (g, def) in defs.iter().enumerate() {
-            for &(r, c) in def {
-                axpy(
-                    &mut out[g * width..(g + 1) * width],
-                    c,
-                    &src[r * width..(r + 1) * width],
-                );
-            }
-        }
-        out
-    };
-    let phi_gen = combine_rows(&rows, k);
+    let phi_gen = combine_rows(&defs, &rows, k);
     let support = super::bearings::SupportModal::build(
         model,
         a,
@@ -859,7 +758,7 @@ pub fn bridge_modal(
     // C⁻¹ G_r C⁻ᵀ: rows, then columns.
     let residual_gen = residual.map(|g| {
         let nj = interface_eqs.len();
-        let half = combine_rows(&g, nj);
+        let half = combine_rows(&defs, &g, nj);
         let mut out = vec![0.0; n_gen * n_gen];
         for gi in 0..n_gen {
             for (gj, def) in defs.iter().enumerate() {
@@ -899,6 +798,148 @@ pub fn bridge_modal(
         acceleration_modes: modes_up_to(&omega, deck_acceleration_band_hz(&omega)),
         omega,
     })
+}
+
+/// The interface equations: the vertical, lateral and two rotational DOFs
+/// (uy, uz, ry, rz) of every rail node, then of every mid-span node, each
+/// once. Returns them, the row of each equation (`usize::MAX` off the
+/// interface) and the number of rail rows.
+fn interface_dofs(model: &FeModel, a: &Assembled) -> (Vec<usize>, Vec<usize>, usize) {
+    let mut interface_eqs: Vec<usize> = Vec::new();
+    let mut row_of_eq = vec![usize::MAX; a.dof_map.len()];
+    let mut add = |node: usize, eqs: &mut Vec<usize>| {
+        for d in [1usize, 2, 4, 5] {
+            if let Some(e) = a.dof_map.eq(node, d)
+                && row_of_eq[e] == usize::MAX
+            {
+                row_of_eq[e] = eqs.len();
+                eqs.push(e);
+            }
+        }
+    };
+    for rail in &model.rails {
+        for &nd in &rail.nodes {
+            add(nd, &mut interface_eqs);
+        }
+    }
+    let n_rail_rows = interface_eqs.len();
+    for &nd in &model.midspan_nodes {
+        add(nd, &mut interface_eqs);
+    }
+    (interface_eqs, row_of_eq, n_rail_rows)
+}
+
+/// Modal damping 2ξω = α + βω² (Rayleigh), plus the bearing dashpots in
+/// modal coordinates ΦᵀC_bΦ: their diagonal added to it, the rest returned
+/// as the off-diagonal coupling (`None` without dashpots).
+fn modal_damping(
+    a: &Assembled,
+    basis: &ModalBasis,
+    omega: &[f64],
+) -> (Vec<f64>, Option<DMatrix<f64>>) {
+    let n = a.dof_map.len();
+    let k = basis.len();
+    let (alpha, beta) = basis.rayleigh;
+    let mut damping: Vec<f64> = omega.iter().map(|w| alpha + beta * w * w).collect();
+    let mut off_diagonal = None;
+    if a.link_damping.compute_nnz() > 0 {
+        let mut cphi = DMatrix::zeros(k, k);
+        let mut col = vec![0.0; n];
+        let mut out = vec![0.0; n];
+        for j in 0..k {
+            for r in 0..n {
+                col[r] = basis.shapes[(r, j)];
+            }
+            sparse_mul(&a.link_damping, &col, &mut out);
+            for i in 0..k {
+                let mut s = 0.0;
+                for r in 0..n {
+                    s += basis.shapes[(r, i)] * out[r];
+                }
+                cphi[(i, j)] = s;
+            }
+        }
+        for s in 0..k {
+            damping[s] += cphi[(s, s)];
+            cphi[(s, s)] = 0.0;
+        }
+        off_diagonal = Some(cphi);
+    }
+    (damping, off_diagonal)
+}
+
+/// Modal participation Γ = Φᵀ M r for a unit ground motion in y (slot 0)
+/// and z (slot 1).
+fn modal_participation(a: &Assembled, basis: &ModalBasis) -> [Vec<f64>; 2] {
+    let n = a.dof_map.len();
+    let k = basis.len();
+    let mut participation = [vec![0.0; k], vec![0.0; k]];
+    for (slot, d) in [(0usize, 1usize), (1, 2)] {
+        let mut r = vec![0.0; n];
+        for (e, &(_, dof)) in a.dof_map.dofs.iter().enumerate() {
+            if dof == d {
+                r[e] = 1.0;
+            }
+        }
+        let mut mr = vec![0.0; n];
+        sparse_mul(&a.mass, &r, &mut mr);
+        for s in 0..k {
+            participation[slot][s] = (0..n).map(|i| basis.shapes[(i, s)] * mr[i]).sum();
+        }
+    }
+    participation
+}
+
+/// The static residual flexibility at the interface, K⁻¹ − Φ Ω⁻² Φᵀ
+/// (row-major, interface × interface, symmetrised), from the factored
+/// stiffness and the interface rows of Φ (`k` modes).
+fn residual_flexibility(
+    solver: &SpdSolver,
+    interface_eqs: &[usize],
+    rows: &[f64],
+    omega: &[f64],
+    k: usize,
+) -> Vec<f64> {
+    let nj = interface_eqs.len();
+    let mut g = vec![0.0; nj * nj];
+    let mut rhs = vec![0.0; solver.dim()];
+    for (cj, &ej) in interface_eqs.iter().enumerate() {
+        rhs.iter_mut().for_each(|v| *v = 0.0);
+        rhs[ej] = 1.0;
+        solver.solve_in_place(&mut rhs);
+        for (ri, &ei) in interface_eqs.iter().enumerate() {
+            let mut modal = 0.0;
+            for s in 0..k {
+                modal += rows[ri * k + s] * rows[cj * k + s] / (omega[s] * omega[s]);
+            }
+            g[ri * nj + cj] = rhs[ei] - modal;
+        }
+    }
+    // Symmetrise the round-off.
+    for i in 0..nj {
+        for j in 0..i {
+            let m = 0.5 * (g[i * nj + j] + g[j * nj + i]);
+            g[i * nj + j] = m;
+            g[j * nj + i] = m;
+        }
+    }
+    g
+}
+
+/// Rows of a row-major matrix (`width` columns) combined by the
+/// generalised-coordinate definitions u_g = Σ d·u_row: the left factor C⁻¹.
+fn combine_rows(defs: &[Vec<(usize, f64)>], src: &[f64], width: usize) -> Vec<f64> {
+    let mut out = vec![0.0; defs.len() * width];
+    for (g, def) in defs.iter().enumerate() {
+        for &(r, c) in def {
+            axpy(
+                &mut out[g * width..(g + 1) * width],
+                c,
+                &src[r * width..(r + 1) * width],
+            );
+        }
+    }
+    out
 }
 
 /// How a vehicle moves along its line.
