@@ -256,6 +256,8 @@ fn every_subcommand_has_help_with_an_example() {
         let (code, out, _) = vbcv(&[sub, "--help"]);
         assert_eq!(code, 0);
         assert!(out.contains("Example"), "{sub}: {out}");
+        // The example is a command line of this subcommand.
+        assert!(out.contains(&format!("\n  vbcv {sub} ")), "{sub}: {out}");
     }
 }
 
@@ -614,4 +616,74 @@ fn eigensolver_failure_is_a_plain_message_with_exit_2_everywhere() {
             && last.contains("eigensolver"),
         "sweep: {err}"
     );
+}
+
+/// The refusals of the subcommands' own arguments and of the cases they
+/// cannot work on: exit code 2, the file and the key named, nothing
+/// written.
+#[test]
+fn subcommand_arguments_and_unusable_cases_are_refused() {
+    let dir = scratch("cli", "subcommand-refusals");
+    let loaded = dir.join("loaded.toml");
+    std::fs::write(
+        &loaded,
+        format!("{BEAM}\n[[case.point_loads]]\nx = 12.5\nforce = 1e5\n"),
+    )
+    .expect("write");
+    let unloaded = dir.join("unloaded.toml");
+    std::fs::write(&unloaded, BEAM).expect("write");
+    let (l, u) = (
+        loaded.to_str().expect("utf8"),
+        unloaded.to_str().expect("utf8"),
+    );
+    let missing = dir.join("missing.toml");
+    let m = missing.to_str().expect("utf8");
+    for (args, expect) in [
+        (
+            vec!["modes", l, "--max-frequency", "0"],
+            vec!["loaded.toml", "`--max-frequency` = 0", "positive frequency"],
+        ),
+        (
+            vec!["static", u],
+            vec![
+                "unloaded.toml",
+                "`case.point_loads` = []",
+                "nothing to load",
+            ],
+        ),
+        // A case with neither a crossing vehicle nor a duration has no run
+        // to probe.
+        (
+            vec!["converge", l],
+            vec!["loaded.toml", "`case.solver.duration` = missing"],
+        ),
+        (vec!["converge", m], vec!["missing.toml"]),
+        (vec!["check", m], vec!["missing.toml"]),
+    ] {
+        let (code, out, err) = vbcv(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?}: {out}");
+        for e in expect {
+            assert!(err.contains(e), "{args:?}: `{e}` in: {err}");
+        }
+    }
+    // `paper-report` on a root without the paper sweeps names the first
+    // missing file and writes no report.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).expect("dir");
+    let out = dir.join("report");
+    let (code, _, err) = vbcv(&[
+        "paper-report",
+        "--root",
+        empty.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("results/paper_validation/cells.parquet"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
