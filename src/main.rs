@@ -562,7 +562,7 @@ fn sweep(
     print_sweep_plan(&plan, (si, sn));
     // Every structure and every cell's run is set up and checked
     // before anything is written.
-    let prepared = vbcv::sweep::prepare_sweep(&plan)?;
+    let prepared = vbcv::sweep::prepare_sweep_on(&plan, threads)?;
     for w in &prepared.warnings {
         eprintln!("warning: {w}");
     }

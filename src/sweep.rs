@@ -1223,9 +1223,20 @@ fn check_records(
     Ok(())
 }
 
+/// [`prepare_sweep`] on a pool of `threads` threads (None: all cores), as
+/// the sweep itself runs, so that `--threads 1` also probes on one thread.
+pub fn prepare_sweep_on(plan: &SweepPlan, threads: Option<usize>) -> Result<PreparedSweep> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| VbcvError::Internal(format!("thread pool: {e}")))?
+        .install(|| prepare_sweep(plan))
+}
+
 /// Set up a plan: every distinct structure's modal reduction, and every
 /// cell's run checked, so that no input is refused after the first sample
 /// (a refusal in any cell is the same as in cell 0). Nothing is written.
+/// The discretisation probe runs on the current rayon pool.
 pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
     use crate::sample::ExcitationGeometry;
     let t0 = std::time::Instant::now();
@@ -1413,7 +1424,7 @@ pub fn estimate_seconds(
 /// [`run_prepared`].
 pub fn run_sweep(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome> {
     check_options(plan, opts)?;
-    let prepared = prepare_sweep(plan)?;
+    let prepared = prepare_sweep_on(plan, opts.threads)?;
     run_prepared(plan, &prepared, opts)
 }
 

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use super::{
     Inputs, PAPER_PGA_THRESHOLDS, SweepResults, crossing, heading, num, out_err, s3, support_name,
 };
-use crate::io::zones::safety_zone_plots;
 use crate::error::{Result, VbcvError};
 use crate::io::table::write_atomic;
+use crate::io::zones::safety_zone_plots;
 
 /// Per speed (m/s), the wind (m/s) or PGA (g) at which a p95 first
 /// reaches its limit, None when it never does.
