@@ -10,6 +10,7 @@ mod adaptive_sampling;
 mod bad_inputs;
 mod cli_errors;
 mod cli_paths;
+mod design_refs;
 mod folder_faults;
 mod layers;
 mod sweep_folders;
