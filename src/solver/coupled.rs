@@ -3248,6 +3248,15 @@ mod tests {
                 off.lambda
             );
             let n = bridge.assembled.dof_map.len();
+            // The diagonal (φᵢᵀ C_b φᵢ), once: the explicit part leaves it out.
+            let diag: Vec<f64> = (0..k)
+                .map(|i| {
+                    let col: Vec<f64> = (0..n).map(|r| basis.shapes[(r, i)]).collect();
+                    let mut ci = vec![0.0; n];
+                    sparse_mul(&bridge.assembled.link_damping, &col, &mut ci);
+                    (0..n).map(|r| col[r] * ci[r]).sum()
+                })
+                .collect();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
             let mut worst = 0.0f64;
             for _ in 0..5 {
@@ -3264,11 +3273,7 @@ mod tests {
                 let direct: Vec<f64> = (0..k)
                     .map(|i| {
                         let full: f64 = (0..n).map(|r| basis.shapes[(r, i)] * cu[r]).sum();
-                        let mut ei = vec![0.0; n];
-                        let col: Vec<f64> = (0..n).map(|r| basis.shapes[(r, i)]).collect();
-                        sparse_mul(&bridge.assembled.link_damping, &col, &mut ei);
-                        let cii: f64 = (0..n).map(|r| col[r] * ei[r]).sum();
-                        full - cii * v[i]
+                        full - diag[i] * v[i]
                     })
                     .collect();
                 let mut b = vec![0.0; k];
