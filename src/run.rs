@@ -165,9 +165,12 @@ pub fn structural_setup(
         &basis,
         opts.residual_flexibility,
     )?;
-    if let Some(band) = s.deck_acceleration_band_hz {
-        modal = modal.with_acceleration_band(band);
-    }
+    // The deck accelerations in the band of docs/DESIGN.md §6: its modes,
+    // low-pass filtered at twice the band.
+    let band = s
+        .deck_acceleration_band_hz
+        .unwrap_or_else(|| crate::solver::coupled::deck_acceleration_band_hz(&modal.omega));
+    modal = modal.with_acceleration_band(band);
     Ok((Arc::new(basis), Arc::new(modal)))
 }
 

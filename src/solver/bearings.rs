@@ -62,6 +62,12 @@ pub struct SupportModal {
     /// DOFs (per line vertical, lateral) against the bearing pseudo-force
     /// pairs ((n_obs + 2·lines) × 2nb).
     resid_b: Option<Vec<f64>>,
+    /// Each bearing's dashpot per direction (x, z), c (N·s/m): the
+    /// equivalent-linear ξ_eff dashpot, or a bilinear bearing's −β K_u.
+    /// Its force c δ̇ acts on the bearing's node pair like the pseudo-force
+    /// r, so it has the same static residual part (see [`SupportStepper::
+    /// observe`]).
+    dashpot: Vec<f64>,
 }
 
 /// A target of the residual flexibility: its combination over equations
@@ -95,11 +101,13 @@ impl SupportModal {
         // Observation combinations over equations.
         let mut obs: Vec<Vec<(usize, f64)>> = Vec::new();
         let mut laws = Vec::new();
+        let mut dashpot = Vec::new();
         for bl in &model.bearings {
             let el = &model.elements[bl.element];
-            if !matches!(el.kind, ElementKind::Link { .. }) {
+            let ElementKind::Link { damping, .. } = &el.kind else {
                 continue;
-            }
+            };
+            dashpot.extend([damping[0], damping[2]]);
             for d in [0usize, 2] {
                 let mut c = Vec::new();
                 if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
@@ -208,6 +216,7 @@ impl SupportModal {
             resid_gen,
             n_gen,
             resid_b,
+            dashpot,
         })
     }
 
@@ -249,6 +258,9 @@ pub struct SupportStepper {
     trial: Vec<Option<BearingResponse>>,
     /// Pseudo-force amplitudes r = f − K_u δ per bearing and direction (N).
     r: Vec<f64>,
+    /// The dashpots' forces c δ̇ per bearing and direction this iterate
+    /// (N), from the modal velocities.
+    r_dashpot: Vec<f64>,
     /// This iterate's observations: bearing deformations, chord points.
     obs: Vec<f64>,
     /// Bridge-alone bearing compliance: dynamic and static step.
@@ -275,6 +287,7 @@ impl SupportStepper {
             committed: vec![BearingState::default(); nb],
             trial: vec![None; nb],
             r: vec![0.0; 2 * nb],
+            r_dashpot: vec![0.0; 2 * nb],
             obs: vec![0.0; sm.n_obs],
             c_dyn: sm.compliance(&d_dyn),
             c_static: sm.compliance(&d_st),
@@ -310,10 +323,35 @@ impl SupportStepper {
         }
     }
 
-    /// Observe the step's solution: modal state `q`, contact rows over the
-    /// generalised coordinates `grow` and their forces on the bridge `f`.
-    pub fn observe(&mut self, sm: &SupportModal, q: &[f64], grow: &[Vec<(usize, f64)>], f: &[f64]) {
+    /// Observe the step's solution: modal state `q` and velocity `qd`
+    /// (None in the static start), contact rows over the generalised
+    /// coordinates `grow` and their forces on the bridge `f`.
+    ///
+    /// The static residual part counts every force that acts on a
+    /// bearing's node pair outside the modes' stiffness: the pseudo-force
+    /// r and the dashpot's c δ̇ (δ̇ = Φ_B q̇). The modes carry the dashpot
+    /// through ΦᵀC_bΦ q̇ but, truncated, give a concentrated force no local
+    /// deformation; without its residual the LRB span's lateral deflection
+    /// under an earthquake (ξ_eff = 0.26) converged only as the cut-off
+    /// rose (3.23 / 3.35 / 3.42 / 3.46 mm at 40 / 60 / 80 / 120 Hz), and
+    /// with it is flat (docs/DESIGN.md §5).
+    pub fn observe(
+        &mut self,
+        sm: &SupportModal,
+        q: &[f64],
+        qd: Option<&[f64]>,
+        grow: &[Vec<(usize, f64)>],
+        f: &[f64],
+    ) {
         let (k, nb2) = (sm.k, 2 * sm.laws.len());
+        for j in 0..nb2 {
+            self.r_dashpot[j] = match qd {
+                Some(qd) if sm.dashpot[j] != 0.0 => {
+                    sm.dashpot[j] * dot(&sm.phi[j * k..(j + 1) * k], &qd[..k])
+                }
+                _ => 0.0,
+            };
+        }
         for o in 0..sm.n_obs {
             let po = &sm.phi[o * k..(o + 1) * k];
             let mut u = dot(po, &q[..k]);
@@ -328,7 +366,7 @@ impl SupportStepper {
             }
             if let Some(rb) = &sm.resid_b {
                 for j in 0..nb2 {
-                    u -= rb[o * nb2 + j] * self.r[j];
+                    u -= rb[o * nb2 + j] * (self.r[j] + self.r_dashpot[j]);
                 }
             }
             self.obs[o] = u;
@@ -434,7 +472,7 @@ impl SupportStepper {
     }
 
     /// The mid-span displacement's residual part under the bearing
-    /// pseudo-forces (vertical, lateral) of line l (m).
+    /// pseudo-forces and dashpot forces (vertical, lateral) of line l (m).
     pub fn midspan_correction(&self, sm: &SupportModal, l: usize) -> [f64; 2] {
         let nb2 = 2 * sm.laws.len();
         let Some(rb) = &sm.resid_b else {
@@ -442,7 +480,9 @@ impl SupportStepper {
         };
         std::array::from_fn(|d| {
             let t = sm.n_obs + 2 * l + d;
-            -(0..nb2).map(|j| rb[t * nb2 + j] * self.r[j]).sum::<f64>()
+            -(0..nb2)
+                .map(|j| rb[t * nb2 + j] * (self.r[j] + self.r_dashpot[j]))
+                .sum::<f64>()
         })
     }
 

@@ -97,6 +97,12 @@ pub struct BridgeModal {
     /// docs/DESIGN.md §6), or up to `[case.solver]
     /// deck_acceleration_band_hz` ([`BridgeModal::with_acceleration_band`]).
     pub acceleration_modes: usize,
+    /// The corner (Hz) of the low-pass filter on the recorded deck
+    /// accelerations ([`super::filter::Butterworth4`], docs/DESIGN.md §6):
+    /// twice the band, so that the band's frequencies pass (gain ≥ 0.9976
+    /// up to it) and the wheelsets' contact resonance does not. None (no
+    /// filter) unless [`BridgeModal::with_acceleration_band`] set it.
+    pub acceleration_lowpass_hz: Option<f64>,
 }
 
 /// The bearing dashpots' modal damping ΦᵀC_bΦ without its diagonal (the
@@ -538,10 +544,14 @@ pub struct RailCompliance {
 }
 
 impl BridgeModal {
-    /// The same bridge with its recorded accelerations summing the modes
-    /// up to `f_hz` (Hz) instead of the EN 1990 band.
+    /// The same bridge with its recorded accelerations in the band up to
+    /// `f_hz` (Hz): the modes up to it, low-pass filtered at 2 `f_hz` (the
+    /// code's "frequencies up to" the band, docs/DESIGN.md §6). The run
+    /// path passes [`deck_acceleration_band_hz`] or `[case.solver]
+    /// deck_acceleration_band_hz`.
     pub fn with_acceleration_band(mut self, f_hz: f64) -> Self {
         self.acceleration_modes = modes_up_to(&self.omega, f_hz);
+        self.acceleration_lowpass_hz = Some(2.0 * f_hz);
         self
     }
 
@@ -862,8 +872,21 @@ pub fn bridge_modal(
         contact_templates,
         support,
         acceleration_modes: modes_up_to(&omega, deck_acceleration_band_hz(&omega)),
+        acceleration_lowpass_hz: None,
         omega,
     })
+}
+
+/// The deck accelerations' filters of a run: per line (vertical,
+/// lateral) at the bridge's corner, or none when it has no corner or the
+/// step cannot resolve it ([`super::filter::Butterworth4::new`]).
+fn deck_filters(p: &CoupledProblem<'_>) -> Vec<[super::filter::Butterworth4; 2]> {
+    let lines = p.model.midspan_nodes.len();
+    p.bridge
+        .acceleration_lowpass_hz
+        .and_then(|fc| super::filter::Butterworth4::new(fc, p.newmark.dt))
+        .map(|f| vec![[f; 2]; lines])
+        .unwrap_or_default()
 }
 
 /// The interface equations: the vertical, lateral and two rotational DOFs
@@ -1592,6 +1615,9 @@ pub struct CoupledStepper {
     /// Residual flexibility rows of the mid-span DOFs (per line, vertical
     /// and lateral) against the generalised coordinates.
     mid_resid: Vec<[Option<Vec<f64>>; 2]>,
+    /// The deck accelerations' low-pass filters (per line, vertical and
+    /// lateral), when the bridge asks for them.
+    deck_filters: Vec<[super::filter::Butterworth4; 2]>,
     /// Contact rows over equations, and over generalised coordinates.
     rows: Vec<Vec<(usize, f64)>>,
     grow: Vec<Vec<(usize, f64)>>,
@@ -1882,6 +1908,7 @@ impl CoupledStepper {
             d_dyn,
             d_static,
             flex,
+            deck_filters: deck_filters(p),
             mid_resid,
             rows: vec![Vec::new(); m],
             grow: vec![Vec::new(); m],
@@ -2145,7 +2172,8 @@ impl CoupledStepper {
             solves += 1;
             let mut bearings_done = true;
             if let Some((sm, sup)) = support.as_mut() {
-                sup.observe(sm, &self.q, &self.grow, &self.f);
+                let qd = (!stat).then_some(&self.qd[..]);
+                sup.observe(sm, &self.q, qd, &self.grow, &self.f);
                 bearings_done = !hysteretic || sup.update(sm, stat, &mut self.bearing_load);
             }
             let mut flanges_done = true;
@@ -3086,6 +3114,12 @@ impl CoupledStepper {
     }
 
     fn fill_output(&mut self, p: &CoupledProblem<'_>, t: f64, ag: [f64; 2]) {
+        self.fill_bridge_output(p, t, ag);
+        self.fill_vehicle_output(p, ag);
+    }
+
+    /// The bridge's outputs: mid-span displacements and deck accelerations.
+    fn fill_bridge_output(&mut self, p: &CoupledProblem<'_>, t: f64, ag: [f64; 2]) {
         let k = p.bridge.k;
         let o = &mut self.out;
         o.t = t;
@@ -3121,17 +3155,26 @@ impl CoupledStepper {
                         }
                     }
                 }
+                let mut acc = acc + ag[slot];
+                if let Some(f) = self.deck_filters.get_mut(l) {
+                    acc = f[slot].next(acc);
+                }
                 if slot == 0 {
                     o.midspan_vert_defl[l] = u;
                     o.midspan_vert_disp[l] = u;
-                    o.midspan_vert_acc[l] = acc + ag[0];
+                    o.midspan_vert_acc[l] = acc;
                 } else {
                     o.midspan_lat_defl[l] = u;
                     o.midspan_lat_disp[l] = u;
-                    o.midspan_lat_acc[l] = acc + ag[1];
+                    o.midspan_lat_acc[l] = acc;
                 }
             }
         }
+    }
+
+    /// The vehicles' outputs: body motions and contact forces.
+    fn fill_vehicle_output(&mut self, p: &CoupledProblem<'_>, ag: [f64; 2]) {
+        let o = &mut self.out;
         let nveh = p.vehicles.len();
         o.body_vert_disp.resize(nveh, f64::NAN);
         o.body_vert_acc.resize(nveh, f64::NAN);

@@ -3,6 +3,7 @@
 
 pub mod bearings;
 pub mod coupled;
+pub mod filter;
 pub mod flange;
 pub(crate) mod kernels;
 pub mod newmark;

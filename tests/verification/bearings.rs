@@ -625,23 +625,202 @@ fn act_truss_on_bilinear_bearings_matches_the_full_fe_model() {
         );
         measured.push((ed, ea, pd, pa));
     }
-    // Measured: modes to 20 Hz (the grids' cut-off) history differences
-    // 1.5 %, 1.9 % (bearing deformation) and 13.6 %, 9.1 % (acceleration:
-    // the yield corners excite modes above the cut-off); to 60 Hz at
-    // 0.35 g 0.54 % and 2.0 %.
+    // Measured: modes to 20 Hz history differences 0.41 %, 0.38 %
+    // (bearing deformation) and 10.5 %, 8.1 % (acceleration: the yield
+    // corners excite modes above the cut-off); to 60 Hz at 0.35 g 0.070 %
+    // and 1.4 %. Before the bearings' −βK_u dashpots had their static
+    // residual part (docs/DESIGN.md §5) the bearing deformation differed by
+    // 1.5 %, 1.9 % and 0.54 %.
     for &(ed, ea, pd, pa) in &measured[..2] {
         assert!(
-            ed < 4e-2 && ea < 0.3 && pd < 3e-2 && pa < 8e-2,
+            ed < 1.2e-2 && ea < 0.3 && pd < 1e-2 && pa < 8e-2,
             "20 Hz: {ed} {ea} {pd} {pa}"
         );
     }
     let (ed, ea, pd, pa) = measured[2];
     assert!(
-        ed < 1.5e-2 && ea < 5e-2 && pd < 1e-2 && pa < 1e-2,
+        ed < 2.5e-3 && ea < 5e-2 && pd < 2e-3 && pa < 1e-2,
         "60 Hz: {ed} {ea} {pd} {pa}"
     );
     assert!(
         ed < 0.4 * measured[1].0 && ea < 0.4 * measured[1].1,
         "converges with modes"
+    );
+}
+
+/// The directly assembled full FE model of the act-truss on
+/// equivalent-linear bearings (every DOF, no modes): average-acceleration
+/// Newmark on M ü + (αM + βK + C_links) u̇ + K u = −M ι a_g, K_eff
+/// factorised once. Returns per step line 1's mid-span lateral deflection
+/// against its chord (the mid-span node's lateral displacement minus the
+/// chord supports' weighted one), as [`StepOutput::midspan_lat_defl`].
+fn full_model_linear_newmark(
+    bridge: &vbcv::prepare::PreparedBridge,
+    rayleigh: (f64, f64),
+    ag: &dyn Fn(f64) -> f64,
+    dt: f64,
+    steps: usize,
+) -> Vec<f64> {
+    use faer::sparse::{SparseColMat, Triplet};
+    use vbcv::model::assembly::sparse_mul;
+    let (model, a) = (&bridge.model, &bridge.assembled);
+    let n = a.dof_map.len();
+    let nm = Newmark::new(dt, 0.5, 0.25);
+    let (alpha, beta) = rayleigh;
+    let mut trip = Vec::new();
+    for (mat, f) in [
+        (&a.stiffness, 1.0 + nm.a1 * beta),
+        (&a.mass, nm.a0 + nm.a1 * alpha),
+        (&a.link_damping, nm.a1),
+    ] {
+        let s = mat.symbolic();
+        for j in 0..n {
+            let r = s.col_range(j);
+            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                trip.push(Triplet::new(i, j, f * v));
+            }
+        }
+    }
+    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
+    let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
+    let iota: Vec<f64> = a
+        .dof_map
+        .dofs
+        .iter()
+        .map(|&(_, d)| if d == 2 { 1.0 } else { 0.0 })
+        .collect();
+    let mut m_iota = vec![0.0; n];
+    sparse_mul(&a.mass, &iota, &mut m_iota);
+    let mid = a
+        .dof_map
+        .eq(model.midspan_nodes[0], 2)
+        .expect("mid-span lateral");
+    let chord: Vec<(usize, f64)> = model.chord_supports[0]
+        .iter()
+        .filter_map(|&(node, w)| a.dof_map.eq(node, 2).map(|e| (e, w)))
+        .collect();
+    assert!(!chord.is_empty(), "line 1's span rides on bearings");
+    let deflection = |u: &[f64]| u[mid] - chord.iter().map(|&(e, w)| w * u[e]).sum::<f64>();
+    let (mut u, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    {
+        let ks = vbcv::reduction::eigen::SpdSolver::factor(a.stiffness.as_ref()).expect("K");
+        for e in 0..n {
+            u[e] = -m_iota[e] * ag(0.0);
+        }
+        ks.solve_in_place(&mut u);
+    }
+    let mut out = vec![deflection(&u)];
+    let (mut hm, mut hc, mut rhs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut tmp, mut tmp2) = (vec![0.0; n], vec![0.0; n]);
+    for step in 1..=steps {
+        let t = step as f64 * dt;
+        for e in 0..n {
+            (hm[e], hc[e]) = nm.history(u[e], v[e], acc[e]);
+        }
+        sparse_mul(&a.mass, &hm, &mut rhs);
+        sparse_mul(&a.mass, &hc, &mut tmp);
+        sparse_mul(&a.stiffness, &hc, &mut tmp2);
+        for e in 0..n {
+            rhs[e] += alpha * tmp[e] + beta * tmp2[e] - m_iota[e] * ag(t);
+        }
+        sparse_mul(&a.link_damping, &hc, &mut tmp);
+        for e in 0..n {
+            rhs[e] += tmp[e];
+        }
+        solver.solve_in_place(&mut rhs);
+        for e in 0..n {
+            let (vn, an) = nm.correct(rhs[e], u[e], v[e], acc[e]);
+            u[e] = rhs[e];
+            v[e] = vn;
+            acc[e] = an;
+        }
+        out.push(deflection(&u));
+    }
+    out
+}
+
+/// The equivalent-linear LRB's dashpots (ξ_eff = 0.26) are concentrated
+/// forces on the truss ends; truncated modes give them no local
+/// deformation, so the span's own lateral deflection under an earthquake
+/// needs their static residual part (docs/DESIGN.md §5). Against the full
+/// FE model, bridge alone under El Centro 0.35 g lateral.
+#[test]
+fn equivalent_linear_lrb_deflection_matches_the_full_fe_model() {
+    let rec_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("grids/records/RSN6_IMPVALL.I_I-ELC180-hor1.AT2");
+    let gm = read_at2(&rec_path)
+        .expect("El Centro")
+        .scaled_to_pga(0.35)
+        .expect("scale");
+    let ag = |t: f64| gm.at(t);
+    let case = act_truss_case("model = \"equivalent-linear\"", 0.35, 0.02, 40.0);
+    let bridge = vbcv::prepare::prepare_bridge(&case.bridge).expect("bridge");
+    let (dt, t_end) = (0.002, 6.0);
+    let steps = (t_end / dt) as usize;
+    let mut full = None;
+    let mut measured = Vec::new();
+    for fmax in [20.0, 40.0] {
+        let basis = modal_analysis(
+            &bridge.model,
+            &bridge.assembled,
+            ModeRequest::MaxFrequency(fmax),
+        )
+        .expect("modes");
+        let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
+        let problem = CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: &modal,
+            vehicles: &[],
+            newmark: Newmark::new(dt, 0.5, 0.25),
+            steps,
+            approach: ApproachJoint {
+                transition: 0.0,
+                rail_bending: 0.0,
+            },
+            initial_modal_state: None,
+        };
+        let mut rec = HistoryRecorder::default();
+        let status =
+            CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(&ag), &mut rec);
+        assert_eq!(status, RunStatus::Ok);
+        let full = full.get_or_insert_with(|| {
+            full_model_linear_newmark(&bridge, basis.rayleigh, &ag, dt, steps)
+        });
+        assert_eq!(full.len(), rec.steps.len());
+        let peak = full.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let modal_peak = rec
+            .steps
+            .iter()
+            .map(|s| s.midspan_lat_defl[0].abs())
+            .fold(0.0, f64::max);
+        let history = rec
+            .steps
+            .iter()
+            .zip(full.iter())
+            .map(|(s, f)| (s.midspan_lat_defl[0] - f).abs())
+            .fold(0.0, f64::max)
+            / peak;
+        let peak_err = (modal_peak - peak).abs() / peak;
+        println!(
+            "modes to {fmax} Hz ({} modes): lateral deflection peak {modal_peak:.4e} vs full \
+             {peak:.4e} m ({peak_err:.2e}); history difference / peak {history:.2e}",
+            basis.len()
+        );
+        measured.push((peak_err, history));
+    }
+    // Measured (dt = 2 ms, both models): modes to 20 Hz peak 0.56 %,
+    // history 1.8 %; to 40 Hz peak 0.135 %, history 1.1 %. Without the
+    // dashpots' residual part: 5.4 % / 18.5 % and 3.0 % / 10.4 %.
+    let [(p20, h20), (p40, h40)] = measured[..] else {
+        unreachable!()
+    };
+    assert!(
+        p20 < 1.5e-2 && h20 < 4e-2,
+        "20 Hz: peak {p20:.2e}, history {h20:.2e}"
+    );
+    assert!(
+        p40 < 5e-3 && h40 < 3e-2,
+        "40 Hz: peak {p40:.2e}, history {h40:.2e}"
     );
 }

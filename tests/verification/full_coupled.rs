@@ -125,13 +125,45 @@ fn run_both(case: &Case, bridge: &PreparedBridge, bilinear: bool) -> Pair {
         steps: setup.steps,
         acc_rows: modal_rows(bridge, &setup.basis),
     };
-    let reference = full.run(&inputs, &|t| inputs.ground_acceleration(t));
+    let mut reference = full.run(&inputs, &|t| inputs.ground_acceleration(t));
     assert_eq!(reference.len(), rec.steps.len());
+    // The stepper's deck accelerations are low-pass filtered at twice the
+    // EN 1990 band (docs/DESIGN.md §6): the reference's get the same filter.
+    if let Some(corner) = setup.modal.acceleration_lowpass_hz {
+        filter_accelerations(&mut reference, corner, case.solver.dt, &|t| {
+            inputs.ground_acceleration(t)
+        });
+    }
     Pair {
         stepper: rec.steps.iter().map(view).collect(),
         reference,
         modes: setup.basis.len(),
         p0,
+    }
+}
+
+/// The deck accelerations of a history (mid-span, and the modal rows)
+/// through the stepper's low-pass filter, each series its own filter. The
+/// modal rows are relative: they are filtered with the ground acceleration
+/// `ag` added (as the stepper filters the absolute acceleration) and kept
+/// without it, as [`measure`] adds it.
+fn filter_accelerations(h: &mut [RefStep], corner: f64, dt: f64, ag: &dyn Fn(f64) -> [f64; 2]) {
+    use vbcv::solver::filter::Butterworth4;
+    let Some(first) = h.first() else { return };
+    let Some(f) = Butterworth4::new(corner, dt) else {
+        return;
+    };
+    let mut mid = vec![[f; 2]; first.mid_acc.len()];
+    let mut rows = vec![f; first.acc_rows.len()];
+    for s in h.iter_mut() {
+        for (a, fl) in s.mid_acc.iter_mut().zip(&mut mid) {
+            a[0] = fl[0].next(a[0]);
+            a[1] = fl[1].next(a[1]);
+        }
+        let g = ag(s.t);
+        for (i, (a, fl)) in s.acc_rows.iter_mut().zip(&mut rows).enumerate() {
+            *a = fl.next(*a + g[i % 2]) - g[i % 2];
+        }
     }
 }
 
@@ -395,12 +427,13 @@ fn crossing_on_rigid_supports_matches_the_full_fe_model() {
     // lateral 7.6e-4 → 4.5e-4; wheel loads 6.0e-2 → 5.7e-2 (of the peak
     // |ΔP|/P₀), Q 4.5e-3 → 4.4e-3; wheel–rail relative displacements
     // 9.2e-5, 2.7e-5 → 1.8e-5; ΔP/P 1.1 %, Q/P 0.07 %. The mid-span
-    // accelerations: their modal part (the full model's Φᵀ M ü) 6.4e-2,
-    // 2.6e-2 → 7.0e-2, 2.5e-2 (set by the wheel-load difference); the
-    // whole acceleration 0.49, 0.15 → 0.44, 0.10 pointwise — the local
-    // deformation under the passing wheels, which the stepper keeps in the
-    // displacement (static residual flexibility) but not in the
-    // acceleration — and its peak 4.3e-2, 9.7e-3 → 1.0e-2, 2.9e-2.
+    // accelerations, both sides through the deck filter (docs/DESIGN.md
+    // §6): their modal part (the full model's Φᵀ M ü over every retained
+    // mode, the stepper's over the band) 3.1e-2, 1.7e-2 → 0.12, 4.1e-2;
+    // the whole acceleration 0.14, 0.10 → 0.12, 5.3e-2 pointwise — the
+    // local deformation under the passing wheels, which the stepper keeps
+    // in the displacement (static residual flexibility) but not in the
+    // acceleration; unfiltered it was 0.49, 0.15 → 0.44, 0.10.
     let tol: [(usize, f64, f64); 9] = [
         (0, 1.5e-3, 8e-4),
         (1, 0.2, 0.2),
@@ -490,9 +523,11 @@ fn bilinear_bearings_under_el_centro_with_vehicles_match_the_full_fe_model() {
     }
     // Measured (history difference / peak; peak difference), El Centro
     // 0.2 g and 0.35 g at 20 Hz, 0.35 g at 30 and 40 Hz: bearing
-    // deformation 1.03e-2, 1.16e-2, 6.8e-3, 5.2e-3 (peaks 6.5e-3, 7.2e-3,
-    // 6.5e-3, 4.7e-3); mid-span lateral acceleration 9.7e-2, 0.10,
-    // 3.0e-2, 2.0e-2 (peaks 1.8e-2, 8.3e-3, 5.7e-3, 4.5e-3); mid-span
+    // deformation 4.9e-3, 6.3e-3, 3.3e-3, 2.0e-3 (peaks 2.8e-3, 1.9e-3,
+    // 2.3e-3, 1.4e-3; before the dashpots' residual part, docs/DESIGN.md
+    // §3.3: 1.03e-2, 1.16e-2, 6.8e-3, 5.2e-3); mid-span lateral
+    // acceleration (filtered on both sides) 9.4e-2, 0.10, 1.9e-2, 1.8e-2
+    // (peaks 3.3e-2, 1.9e-2, 3.5e-3, 1.1e-3); mid-span
     // vertical displacement ≤ 1.2e-3; car-body lateral acceleration ≤
     // 6.7e-3; wheel loads ≤ 1.9e-2 and lateral forces ≤ 2.8e-2 of their
     // peaks; car-body vertical acceleration 8.0e-2, 0.15, 0.14, 4.8e-2
@@ -500,9 +535,9 @@ fn bilinear_bearings_under_el_centro_with_vehicles_match_the_full_fe_model() {
     let (bd, la) = (11, 4);
     for (i, m) in measured.iter().enumerate() {
         let (tb, tbp, ta, tap) = match i {
-            0 | 1 => (3.5e-2, 2e-2, 0.3, 5e-2),
-            2 => (2e-2, 2e-2, 9e-2, 2e-2),
-            _ => (1.5e-2, 1.5e-2, 6e-2, 1.5e-2),
+            0 | 1 => (1.5e-2, 1e-2, 0.3, 8e-2),
+            2 => (1e-2, 8e-3, 9e-2, 2e-2),
+            _ => (6e-3, 5e-3, 6e-2, 1.5e-2),
         };
         assert!(
             m.hist[bd] < tb,

@@ -75,7 +75,8 @@ fn deck_accelerations_count_only_the_modes_of_their_band() {
     // first mode's response does not depend on which other modes are
     // retained: the acceleration counted over a band that holds the first
     // mode alone must equal the run that retains the first mode alone.
-    let one_mode = midspan_acc(&run(&beam("modes = 1")));
+    // Both with the same band, so both through the same low-pass filter.
+    let one_mode = midspan_acc(&run(&beam("modes = 1\ndeck_acceleration_band_hz = 20.0")));
     let banded = midspan_acc(&run(&beam("modes = 6\ndeck_acceleration_band_hz = 20.0")));
     let all = midspan_acc(&run(&beam("modes = 6\ndeck_acceleration_band_hz = 1000.0")));
     let peak = one_mode.iter().fold(0.0f64, |m, a| m.max(a.abs()));
