@@ -8,6 +8,12 @@
 //! 12 s run) and over the paper's (600 s + 12 s): `*_sweep` as a sweep does
 //! it (the spectral factorization shared by the cell's samples, built before
 //! the loop), the others from scratch.
+//!
+//! `paper_wind_sample_inputs` times what a `paper_wind` sample draws before
+//! its coupled run (`RunInputs::draw_cached` on the LRB bridge at 4 m/s,
+//! Ū = 40 m/s, 89 modes): the track, hunting and wind draws, the wind's
+//! modal loads over the 600 s stationary start and the run, and the
+//! bridge-alone pre-run to t = 0.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -84,5 +90,60 @@ fn bench_excitation(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_excitation);
+fn bench_sample_inputs(c: &mut Criterion) {
+    use vbcv::run::{RunInputs, RunOptions, setup_run};
+    let toml = r#"
+[case]
+name = "paper_wind_lrb"
+[case.bridge]
+model = "act-truss"
+support = "lrb"
+lrb = { model = "equivalent-linear" }
+[[case.vehicles]]
+model = "container-vehicle"
+speed = 4.0
+entry_position = -10.0
+line = 1
+[[case.vehicles]]
+model = "container-vehicle"
+speed = 4.0
+entry_position = -10.0
+line = 2
+[case.track]
+irregularity = "china-60kg-seamless"
+[case.wind]
+mean_speed = 40.0
+[case.solver]
+dt = 0.001
+max_frequency_hz = 40.0
+contact = "elastic"
+"#;
+    let case = vbcv::input::case_from_str(toml, "paper_wind_lrb.toml").expect("case");
+    let bridge = vbcv::prepare::prepare_bridge(&case.bridge).expect("bridge");
+    let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
+    let cache = vbcv::excitation::wind::WindSpectrumCache::new();
+    let mut group = c.benchmark_group("sample_inputs");
+    group.sample_size(20);
+    group.measurement_time(Duration::from_secs(10));
+    let mut n = 0u64;
+    group.bench_function("paper_wind_sample_inputs", |b| {
+        b.iter(|| {
+            n += 1;
+            let key = SampleKey {
+                base_seed: 7,
+                cell: 3,
+                sample: n,
+            };
+            black_box(
+                RunInputs::draw_cached(&case, &bridge, &setup, key, &cache)
+                    .expect("inputs")
+                    .sample
+                    .is_some(),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_excitation, bench_sample_inputs);
 criterion_main!(benches);

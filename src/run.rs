@@ -769,21 +769,28 @@ fn wind_loads(
         .collect();
     let nt = field.lateral.first().map(|v| v.len()).unwrap_or(0);
     let mut modal = vec![0.0; nt * k];
-    for (si, st) in stations.iter().enumerate() {
-        let di = st.deck_point;
-        let mean = field.mean[di];
-        for it in 0..nt {
-            let (fl, fv) = crate::excitation::wind::bridge_buffeting_per_length(
-                &params,
-                mean,
-                field.lateral[di][it],
-                field.vertical[di][it],
-                area,
-                width,
-            );
-            let row = &mut modal[it * k..(it + 1) * k];
-            for s in 0..k {
-                row[s] += fl * influence[si][0][s] + fv * influence[si][1][s];
+    // Blocks of time samples, so that a block's rows stay in cache while
+    // every station adds to them (the stations' order, and so every sum,
+    // is that of one pass per station).
+    const BLOCK: usize = 64;
+    for it0 in (0..nt).step_by(BLOCK) {
+        let it1 = (it0 + BLOCK).min(nt);
+        for (st, [inf_l, inf_v]) in stations.iter().zip(&influence) {
+            let di = st.deck_point;
+            let mean = field.mean[di];
+            for it in it0..it1 {
+                let (fl, fv) = crate::excitation::wind::bridge_buffeting_per_length(
+                    &params,
+                    mean,
+                    field.lateral[di][it],
+                    field.vertical[di][it],
+                    area,
+                    width,
+                );
+                let row = &mut modal[it * k..(it + 1) * k];
+                for ((r, &a), &b) in row.iter_mut().zip(inf_l).zip(inf_v) {
+                    *r += fl * a + fv * b;
+                }
             }
         }
     }
