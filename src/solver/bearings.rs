@@ -230,20 +230,33 @@ impl SupportModal {
         self.laws.iter().any(|l| l.is_some())
     }
 
-    /// The static compliance of the bearing pairs (2nb × 2nb) for a Newmark
-    /// diagonal `d` of the modes: Φ_B D⁻¹ Φ_Bᵀ + G_r,BB — the bridge
-    /// alone, the Jacobian of the bearing iteration.
-    fn compliance(&self, d: &[f64]) -> Vec<f64> {
+    /// The compliance of the bearing pairs (2nb × 2nb) for a Newmark
+    /// diagonal `d` of the modes: P + G_r,BB with P = Φ_B D⁻¹ Φ_Bᵀ — the
+    /// bridge alone, the Jacobian of the bearing iteration. In a dynamic
+    /// step (`a1` = ∂q̇/∂q of the integrator) the dashpots' residual part
+    /// −G_r,BB c Φ_B q̇ ([`SupportStepper::observe`]) depends on r too,
+    /// through q̇: it adds −a₁ G_r,BB diag(c) P.
+    fn compliance(&self, d: &[f64], a1: Option<f64>) -> Vec<f64> {
         let (k, nb2) = (self.k, 2 * self.laws.len());
-        let mut c = vec![0.0; nb2 * nb2];
+        let mut p = vec![0.0; nb2 * nb2];
         for i in 0..nb2 {
             for j in 0..nb2 {
                 let (pi, pj) = (&self.phi[i * k..(i + 1) * k], &self.phi[j * k..(j + 1) * k]);
-                let mut s: f64 = (0..k).map(|q| pi[q] * pj[q] / d[q]).sum();
-                if let Some(rb) = &self.resid_b {
-                    s += rb[i * nb2 + j];
+                p[i * nb2 + j] = (0..k).map(|q| pi[q] * pj[q] / d[q]).sum();
+            }
+        }
+        let mut c = p.clone();
+        if let Some(rb) = &self.resid_b {
+            for i in 0..nb2 {
+                for j in 0..nb2 {
+                    let mut s = rb[i * nb2 + j];
+                    if let Some(a1) = a1 {
+                        for l in 0..nb2 {
+                            s -= a1 * rb[i * nb2 + l] * self.dashpot[l] * p[l * nb2 + j];
+                        }
+                    }
+                    c[i * nb2 + j] += s;
                 }
-                c[i * nb2 + j] = s;
             }
         }
         c
@@ -289,8 +302,8 @@ impl SupportStepper {
             r: vec![0.0; 2 * nb],
             r_dashpot: vec![0.0; 2 * nb],
             obs: vec![0.0; sm.n_obs],
-            c_dyn: sm.compliance(&d_dyn),
-            c_static: sm.compliance(&d_st),
+            c_dyn: sm.compliance(&d_dyn, Some(nm.a1)),
+            c_static: sm.compliance(&d_st, None),
             jac: vec![0.0; 4 * nb * nb],
             rhs: vec![0.0; 2 * nb],
             iterations: 0,

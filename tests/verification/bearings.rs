@@ -378,6 +378,70 @@ fn bilinear_limits_are_the_linear_bridges_on_kd_and_ku() {
     }
 }
 
+/// The bridge alone through the coupled stepper with the modes up to
+/// `fmax` Hz (residual flexibility on), under the lateral ground motion
+/// `ag`: the modal basis and the recorded history.
+fn bridge_alone_run(
+    bridge: &vbcv::prepare::PreparedBridge,
+    fmax: f64,
+    dt: f64,
+    steps: usize,
+    ag: &dyn Fn(f64) -> f64,
+) -> (vbcv::reduction::modal::ModalBasis, HistoryRecorder) {
+    let basis = modal_analysis(
+        &bridge.model,
+        &bridge.assembled,
+        ModeRequest::MaxFrequency(fmax),
+    )
+    .expect("modes");
+    let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
+    let problem = CoupledProblem {
+        model: &bridge.model,
+        assembled: &bridge.assembled,
+        bridge: &modal,
+        vehicles: &[],
+        newmark: Newmark::new(dt, 0.5, 0.25),
+        steps,
+        approach: ApproachJoint {
+            transition: 0.0,
+            rail_bending: 0.0,
+        },
+        initial_modal_state: None,
+    };
+    let mut rec = HistoryRecorder::default();
+    let status = CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(ag), &mut rec);
+    assert_eq!(status, RunStatus::Ok);
+    (basis, rec)
+}
+
+/// The full model's factorised Newmark matrix K_eff = a₀M + a₁C + K with
+/// C = αM + βK + C_links (every DOF).
+fn full_model_keff(
+    bridge: &vbcv::prepare::PreparedBridge,
+    (alpha, beta): (f64, f64),
+    nm: Newmark,
+) -> vbcv::reduction::eigen::SpdSolver {
+    use faer::sparse::{SparseColMat, Triplet};
+    let a = &bridge.assembled;
+    let n = a.dof_map.len();
+    let mut trip = Vec::new();
+    for (mat, f) in [
+        (&a.stiffness, 1.0 + nm.a1 * beta),
+        (&a.mass, nm.a0 + nm.a1 * alpha),
+        (&a.link_damping, nm.a1),
+    ] {
+        let s = mat.symbolic();
+        for j in 0..n {
+            let r = s.col_range(j);
+            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                trip.push(Triplet::new(i, j, f * v));
+            }
+        }
+    }
+    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
+    vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor")
+}
+
 /// The directly assembled full FE model of the act-truss on bilinear
 /// bearings (every DOF, no modes), average-acceleration Newmark with
 /// Newton on the bearing forces: the full K (bearings at K_u), M and
@@ -394,28 +458,12 @@ fn full_model_newton_newmark(
     dt: f64,
     steps: usize,
 ) -> Vec<(f64, f64)> {
-    use faer::sparse::{SparseColMat, Triplet};
     use vbcv::model::assembly::sparse_mul;
     let (model, a) = (&bridge.model, &bridge.assembled);
     let n = a.dof_map.len();
     let nm = Newmark::new(dt, 0.5, 0.25);
     let (alpha, beta) = rayleigh;
-    let mut trip = Vec::new();
-    for (mat, f) in [
-        (&a.stiffness, 1.0 + nm.a1 * beta),
-        (&a.mass, nm.a0 + nm.a1 * alpha),
-        (&a.link_damping, nm.a1),
-    ] {
-        let s = mat.symbolic();
-        for j in 0..n {
-            let r = s.col_range(j);
-            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
-                trip.push(Triplet::new(i, j, f * v));
-            }
-        }
-    }
-    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
-    let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
+    let solver = full_model_keff(bridge, rayleigh, nm);
     // Bearing rows B (δ = B u), 2 per bearing.
     let brows = bearing_rows(model, a);
     let nb2 = brows.len();
@@ -572,30 +620,7 @@ fn act_truss_on_bilinear_bearings_matches_the_full_fe_model() {
         // The strongest shaking (about 2 s into the record) inside the
         // window.
         let ag = |t: f64| gm.at(t);
-        let basis = modal_analysis(
-            &bridge.model,
-            &bridge.assembled,
-            ModeRequest::MaxFrequency(fmax),
-        )
-        .expect("modes");
-        let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
-        let problem = CoupledProblem {
-            model: &bridge.model,
-            assembled: &bridge.assembled,
-            bridge: &modal,
-            vehicles: &[],
-            newmark: Newmark::new(dt, 0.5, 0.25),
-            steps,
-            approach: ApproachJoint {
-                transition: 0.0,
-                rail_bending: 0.0,
-            },
-            initial_modal_state: None,
-        };
-        let mut rec = HistoryRecorder::default();
-        let status =
-            CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(&ag), &mut rec);
-        assert_eq!(status, RunStatus::Ok);
+        let (basis, rec) = bridge_alone_run(&bridge, fmax, dt, steps, &ag);
         let full = full_model_newton_newmark(&bridge, basis.rayleigh, &ag, dt, steps);
         assert_eq!(full.len(), rec.steps.len());
         let peak_d = full.iter().map(|x| x.0.abs()).fold(0.0, f64::max);
@@ -661,28 +686,12 @@ fn full_model_linear_newmark(
     dt: f64,
     steps: usize,
 ) -> Vec<f64> {
-    use faer::sparse::{SparseColMat, Triplet};
     use vbcv::model::assembly::sparse_mul;
     let (model, a) = (&bridge.model, &bridge.assembled);
     let n = a.dof_map.len();
     let nm = Newmark::new(dt, 0.5, 0.25);
     let (alpha, beta) = rayleigh;
-    let mut trip = Vec::new();
-    for (mat, f) in [
-        (&a.stiffness, 1.0 + nm.a1 * beta),
-        (&a.mass, nm.a0 + nm.a1 * alpha),
-        (&a.link_damping, nm.a1),
-    ] {
-        let s = mat.symbolic();
-        for j in 0..n {
-            let r = s.col_range(j);
-            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
-                trip.push(Triplet::new(i, j, f * v));
-            }
-        }
-    }
-    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
-    let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
+    let solver = full_model_keff(bridge, rayleigh, nm);
     let iota: Vec<f64> = a
         .dof_map
         .dofs
@@ -760,30 +769,7 @@ fn equivalent_linear_lrb_deflection_matches_the_full_fe_model() {
     let mut full = None;
     let mut measured = Vec::new();
     for fmax in [20.0, 40.0] {
-        let basis = modal_analysis(
-            &bridge.model,
-            &bridge.assembled,
-            ModeRequest::MaxFrequency(fmax),
-        )
-        .expect("modes");
-        let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
-        let problem = CoupledProblem {
-            model: &bridge.model,
-            assembled: &bridge.assembled,
-            bridge: &modal,
-            vehicles: &[],
-            newmark: Newmark::new(dt, 0.5, 0.25),
-            steps,
-            approach: ApproachJoint {
-                transition: 0.0,
-                rail_bending: 0.0,
-            },
-            initial_modal_state: None,
-        };
-        let mut rec = HistoryRecorder::default();
-        let status =
-            CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(&ag), &mut rec);
-        assert_eq!(status, RunStatus::Ok);
+        let (basis, rec) = bridge_alone_run(&bridge, fmax, dt, steps, &ag);
         let full = full.get_or_insert_with(|| {
             full_model_linear_newmark(&bridge, basis.rayleigh, &ag, dt, steps)
         });
