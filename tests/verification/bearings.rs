@@ -78,10 +78,23 @@ fn stepper_sdof(
     let basis = modal_analysis(&m, &a, ModeRequest::Count(1)).expect("modes");
     let modal = bridge_modal(&m, &a, &basis, true).expect("modal");
     let steps = (t_end / dt).round() as usize;
+    run_without_vehicles(&m, &a, &modal, dt, steps, ag).steps
+}
+
+/// A structure without vehicles through the coupled stepper under the
+/// lateral ground motion `ag`, average-acceleration Newmark at `dt`.
+fn run_without_vehicles(
+    model: &FeModel,
+    assembled: &vbcv::model::assembly::Assembled,
+    modal: &vbcv::solver::coupled::BridgeModal,
+    dt: f64,
+    steps: usize,
+    ag: &dyn Fn(f64) -> f64,
+) -> HistoryRecorder {
     let problem = CoupledProblem {
-        model: &m,
-        assembled: &a,
-        bridge: &modal,
+        model,
+        assembled,
+        bridge: modal,
         vehicles: &[],
         newmark: Newmark::new(dt, 0.5, 0.25),
         steps,
@@ -94,7 +107,7 @@ fn stepper_sdof(
     let mut rec = HistoryRecorder::default();
     let status = CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(ag), &mut rec);
     assert_eq!(status, RunStatus::Ok);
-    rec.steps
+    rec
 }
 
 /// Peak deformation, peak force and plastic work of a stepper history:
@@ -395,22 +408,7 @@ fn bridge_alone_run(
     )
     .expect("modes");
     let modal = bridge_modal(&bridge.model, &bridge.assembled, &basis, true).expect("modal");
-    let problem = CoupledProblem {
-        model: &bridge.model,
-        assembled: &bridge.assembled,
-        bridge: &modal,
-        vehicles: &[],
-        newmark: Newmark::new(dt, 0.5, 0.25),
-        steps,
-        approach: ApproachJoint {
-            transition: 0.0,
-            rail_bending: 0.0,
-        },
-        initial_modal_state: None,
-    };
-    let mut rec = HistoryRecorder::default();
-    let status = CoupledStepper::new(&problem).run(&problem, &SmoothTrack, &Ground(ag), &mut rec);
-    assert_eq!(status, RunStatus::Ok);
+    let rec = run_without_vehicles(&bridge.model, &bridge.assembled, &modal, dt, steps, ag);
     (basis, rec)
 }
 
