@@ -262,8 +262,8 @@ fn check_step_and_band(
     }
     // The deck accelerations sum the modes of their band (docs/DESIGN.md
     // §6): a cut-off below the band leaves part of it out.
-    let band = s
-        .deck_acceleration_band_hz
+    let band = modal
+        .acceleration_band_hz
         .unwrap_or_else(|| crate::solver::coupled::deck_acceleration_band_hz(&modal.omega));
     let f_max = w_max / (2.0 * std::f64::consts::PI);
     if f_max < band && modal.k == basis.len() && s.modes.is_none() && s.max_frequency_hz < band {

@@ -97,12 +97,10 @@ pub struct BridgeModal {
     /// docs/DESIGN.md §6), or up to `[case.solver]
     /// deck_acceleration_band_hz` ([`BridgeModal::with_acceleration_band`]).
     pub acceleration_modes: usize,
-    /// The corner (Hz) of the low-pass filter on the recorded deck
-    /// accelerations ([`super::filter::Butterworth4`], docs/DESIGN.md §6):
-    /// twice the band, so that the band's frequencies pass (gain ≥ 0.9976
-    /// up to it) and the wheelsets' contact resonance does not. None (no
-    /// filter) unless [`BridgeModal::with_acceleration_band`] set it.
-    pub acceleration_lowpass_hz: Option<f64>,
+    /// The deck-acceleration band (Hz) set by
+    /// [`BridgeModal::with_acceleration_band`]; None (modes up to the
+    /// EN 1990 band, no filter) for a bridge built directly.
+    pub acceleration_band_hz: Option<f64>,
 }
 
 /// The bearing dashpots' modal damping ΦᵀC_bΦ without its diagonal (the
@@ -551,8 +549,17 @@ impl BridgeModal {
     /// deck_acceleration_band_hz`.
     pub fn with_acceleration_band(mut self, f_hz: f64) -> Self {
         self.acceleration_modes = modes_up_to(&self.omega, f_hz);
-        self.acceleration_lowpass_hz = Some(2.0 * f_hz);
+        self.acceleration_band_hz = Some(f_hz);
         self
+    }
+
+    /// The corner (Hz) of the low-pass filter on the recorded deck
+    /// accelerations ([`super::filter::Butterworth4`], docs/DESIGN.md §6):
+    /// twice the band, so that the band's frequencies pass (gain ≥ 0.9976
+    /// up to it) and the wheelsets' contact resonance does not. None (no
+    /// filter) without a band set.
+    pub fn acceleration_lowpass_hz(&self) -> Option<f64> {
+        self.acceleration_band_hz.map(|b| 2.0 * b)
     }
 
     /// Index of an equation among the interface rows.
@@ -872,7 +879,7 @@ pub fn bridge_modal(
         contact_templates,
         support,
         acceleration_modes: modes_up_to(&omega, deck_acceleration_band_hz(&omega)),
-        acceleration_lowpass_hz: None,
+        acceleration_band_hz: None,
         omega,
     })
 }
@@ -883,7 +890,7 @@ pub fn bridge_modal(
 fn deck_filters(p: &CoupledProblem<'_>) -> Vec<[super::filter::Butterworth4; 2]> {
     let lines = p.model.midspan_nodes.len();
     p.bridge
-        .acceleration_lowpass_hz
+        .acceleration_lowpass_hz()
         .and_then(|fc| super::filter::Butterworth4::new(fc, p.newmark.dt))
         .map(|f| vec![[f; 2]; lines])
         .unwrap_or_default()

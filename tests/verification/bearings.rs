@@ -412,32 +412,92 @@ fn bridge_alone_run(
     (basis, rec)
 }
 
-/// The full model's factorised Newmark matrix K_eff = a₀M + a₁C + K with
-/// C = αM + βK + C_links (every DOF).
-fn full_model_keff(
-    bridge: &vbcv::prepare::PreparedBridge,
-    (alpha, beta): (f64, f64),
+/// The full model's linear Newmark step, shared by the two full-model
+/// references: K_eff = a₀M + a₁C + K with C = αM + βK + C_links (every
+/// DOF) factorised once, the lateral inertia load M ι and the scratch.
+struct FullModelStep<'a> {
+    bridge: &'a vbcv::prepare::PreparedBridge,
     nm: Newmark,
-) -> vbcv::reduction::eigen::SpdSolver {
-    use faer::sparse::{SparseColMat, Triplet};
-    let a = &bridge.assembled;
-    let n = a.dof_map.len();
-    let mut trip = Vec::new();
-    for (mat, f) in [
-        (&a.stiffness, 1.0 + nm.a1 * beta),
-        (&a.mass, nm.a0 + nm.a1 * alpha),
-        (&a.link_damping, nm.a1),
-    ] {
-        let s = mat.symbolic();
-        for j in 0..n {
-            let r = s.col_range(j);
-            for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
-                trip.push(Triplet::new(i, j, f * v));
+    rayleigh: (f64, f64),
+    solver: vbcv::reduction::eigen::SpdSolver,
+    m_iota: Vec<f64>,
+    scratch: [Vec<f64>; 4],
+}
+
+impl<'a> FullModelStep<'a> {
+    fn new(bridge: &'a vbcv::prepare::PreparedBridge, (alpha, beta): (f64, f64), dt: f64) -> Self {
+        use faer::sparse::{SparseColMat, Triplet};
+        use vbcv::model::assembly::sparse_mul;
+        let a = &bridge.assembled;
+        let n = a.dof_map.len();
+        let nm = Newmark::new(dt, 0.5, 0.25);
+        let mut trip = Vec::new();
+        for (mat, f) in [
+            (&a.stiffness, 1.0 + nm.a1 * beta),
+            (&a.mass, nm.a0 + nm.a1 * alpha),
+            (&a.link_damping, nm.a1),
+        ] {
+            let s = mat.symbolic();
+            for j in 0..n {
+                let r = s.col_range(j);
+                for (&i, &v) in s.row_idx()[r.clone()].iter().zip(&mat.val()[r]) {
+                    trip.push(Triplet::new(i, j, f * v));
+                }
             }
         }
+        let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
+        let solver = vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor");
+        // Lateral influence vector.
+        let iota: Vec<f64> = a
+            .dof_map
+            .dofs
+            .iter()
+            .map(|&(_, d)| if d == 2 { 1.0 } else { 0.0 })
+            .collect();
+        let mut m_iota = vec![0.0; n];
+        sparse_mul(&a.mass, &iota, &mut m_iota);
+        Self {
+            bridge,
+            nm,
+            rayleigh: (alpha, beta),
+            solver,
+            m_iota,
+            scratch: std::array::from_fn(|_| vec![0.0; n]),
+        }
     }
-    let keff = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).expect("K_eff");
-    vbcv::reduction::eigen::SpdSolver::factor(keff.as_ref()).expect("factor")
+
+    /// The static start under a_g(0) (elastic bearings): K u = −M ι a_g(0).
+    fn static_start(&self, ag0: f64) -> Vec<f64> {
+        let a = &self.bridge.assembled;
+        let ks = vbcv::reduction::eigen::SpdSolver::factor(a.stiffness.as_ref()).expect("K");
+        let mut u: Vec<f64> = self.m_iota.iter().map(|m| -m * ag0).collect();
+        ks.solve_in_place(&mut u);
+        u
+    }
+
+    /// K_eff⁻¹ (F + M h_m + C h_c) at ground acceleration `ag_t`, from the
+    /// state (u, v, a) of the step's start, into `rhs`.
+    fn solve(&mut self, (u, v, acc): (&[f64], &[f64], &[f64]), ag_t: f64, rhs: &mut [f64]) {
+        use vbcv::model::assembly::sparse_mul;
+        let a = &self.bridge.assembled;
+        let (alpha, beta) = self.rayleigh;
+        let [hm, hc, tmp, tmp2] = &mut self.scratch;
+        for e in 0..u.len() {
+            (hm[e], hc[e]) = self.nm.history(u[e], v[e], acc[e]);
+        }
+        // F + M h_m + C h_c, C = αM + βK + C_links.
+        sparse_mul(&a.mass, hm, rhs);
+        sparse_mul(&a.mass, hc, tmp);
+        sparse_mul(&a.stiffness, hc, tmp2);
+        for e in 0..u.len() {
+            rhs[e] += alpha * tmp[e] + beta * tmp2[e] - self.m_iota[e] * ag_t;
+        }
+        sparse_mul(&a.link_damping, hc, tmp);
+        for e in 0..u.len() {
+            rhs[e] += tmp[e];
+        }
+        self.solver.solve_in_place(rhs);
+    }
 }
 
 /// The directly assembled full FE model of the act-truss on bilinear
@@ -456,12 +516,10 @@ fn full_model_newton_newmark(
     dt: f64,
     steps: usize,
 ) -> Vec<(f64, f64)> {
-    use vbcv::model::assembly::sparse_mul;
     let (model, a) = (&bridge.model, &bridge.assembled);
     let n = a.dof_map.len();
-    let nm = Newmark::new(dt, 0.5, 0.25);
-    let (alpha, beta) = rayleigh;
-    let solver = full_model_keff(bridge, rayleigh, nm);
+    let mut full = FullModelStep::new(bridge, rayleigh, dt);
+    let nm = full.nm;
     // Bearing rows B (δ = B u), 2 per bearing.
     let brows = bearing_rows(model, a);
     let nb2 = brows.len();
@@ -472,22 +530,13 @@ fn full_model_newton_newmark(
             for &(e, w) in row {
                 v[e] += w;
             }
-            solver.solve_in_place(&mut v);
+            full.solver.solve_in_place(&mut v);
             v
         })
         .collect();
     let bx = |i: usize, j: usize| -> f64 { brows[i].iter().map(|&(e, w)| w * x[j][e]).sum() };
     let s_mat: Vec<f64> = (0..nb2 * nb2).map(|ij| bx(ij / nb2, ij % nb2)).collect();
     let bu = |u: &[f64], i: usize| -> f64 { brows[i].iter().map(|&(e, w)| w * u[e]).sum() };
-    // Lateral influence vector and mid-span row.
-    let iota: Vec<f64> = a
-        .dof_map
-        .dofs
-        .iter()
-        .map(|&(_, d)| if d == 2 { 1.0 } else { 0.0 })
-        .collect();
-    let mut m_iota = vec![0.0; n];
-    sparse_mul(&a.mass, &iota, &mut m_iota);
     let mid = a
         .dof_map
         .eq(model.midspan_nodes[0], 2)
@@ -496,37 +545,13 @@ fn full_model_newton_newmark(
     let k1 = p.elastic_stiffness - p.post_yield_stiffness;
     let nb = nb2 / 2;
     let mut up = vec![[0.0; 2]; nb];
-    let (mut u, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    // Static start under a_g(0) (elastic bearings): K u = −M ι a_g(0).
-    {
-        let ks = vbcv::reduction::eigen::SpdSolver::factor(a.stiffness.as_ref()).expect("K");
-        for e in 0..n {
-            u[e] = -m_iota[e] * ag(0.0);
-        }
-        ks.solve_in_place(&mut u);
-    }
+    let mut u = full.static_start(ag(0.0));
+    let (mut v, mut acc) = (vec![0.0; n], vec![0.0; n]);
     let mut out = vec![(bu(&u, 1), ag(0.0))];
-    let (mut hm, mut hc, mut rhs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut tmp, mut tmp2) = (vec![0.0; n], vec![0.0; n]);
+    let mut rhs = vec![0.0; n];
     for step in 1..=steps {
         let t = step as f64 * dt;
-        for e in 0..n {
-            let (m_, c_) = nm.history(u[e], v[e], acc[e]);
-            hm[e] = m_;
-            hc[e] = c_;
-        }
-        // F + M h_m + C h_c, C = αM + βK + C_links.
-        sparse_mul(&a.mass, &hm, &mut rhs);
-        sparse_mul(&a.mass, &hc, &mut tmp);
-        sparse_mul(&a.stiffness, &hc, &mut tmp2);
-        for e in 0..n {
-            rhs[e] += alpha * tmp[e] + beta * tmp2[e] - m_iota[e] * ag(t);
-        }
-        sparse_mul(&a.link_damping, &hc, &mut tmp);
-        for e in 0..n {
-            rhs[e] += tmp[e];
-        }
-        solver.solve_in_place(&mut rhs);
+        full.solve((&u, &v, &acc), ag(t), &mut rhs);
         let u0 = rhs.clone();
         let d0: Vec<f64> = (0..nb2).map(|i| bu(&u0, i)).collect();
         // Newton on r = f(δ) − K_u δ.
@@ -684,20 +709,10 @@ fn full_model_linear_newmark(
     dt: f64,
     steps: usize,
 ) -> Vec<f64> {
-    use vbcv::model::assembly::sparse_mul;
     let (model, a) = (&bridge.model, &bridge.assembled);
     let n = a.dof_map.len();
-    let nm = Newmark::new(dt, 0.5, 0.25);
-    let (alpha, beta) = rayleigh;
-    let solver = full_model_keff(bridge, rayleigh, nm);
-    let iota: Vec<f64> = a
-        .dof_map
-        .dofs
-        .iter()
-        .map(|&(_, d)| if d == 2 { 1.0 } else { 0.0 })
-        .collect();
-    let mut m_iota = vec![0.0; n];
-    sparse_mul(&a.mass, &iota, &mut m_iota);
+    let mut full = FullModelStep::new(bridge, rayleigh, dt);
+    let nm = full.nm;
     let mid = a
         .dof_map
         .eq(model.midspan_nodes[0], 2)
@@ -708,33 +723,13 @@ fn full_model_linear_newmark(
         .collect();
     assert!(!chord.is_empty(), "line 1's span rides on bearings");
     let deflection = |u: &[f64]| u[mid] - chord.iter().map(|&(e, w)| w * u[e]).sum::<f64>();
-    let (mut u, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    {
-        let ks = vbcv::reduction::eigen::SpdSolver::factor(a.stiffness.as_ref()).expect("K");
-        for e in 0..n {
-            u[e] = -m_iota[e] * ag(0.0);
-        }
-        ks.solve_in_place(&mut u);
-    }
+    let mut u = full.static_start(ag(0.0));
+    let (mut v, mut acc) = (vec![0.0; n], vec![0.0; n]);
     let mut out = vec![deflection(&u)];
-    let (mut hm, mut hc, mut rhs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut tmp, mut tmp2) = (vec![0.0; n], vec![0.0; n]);
+    let mut rhs = vec![0.0; n];
     for step in 1..=steps {
         let t = step as f64 * dt;
-        for e in 0..n {
-            (hm[e], hc[e]) = nm.history(u[e], v[e], acc[e]);
-        }
-        sparse_mul(&a.mass, &hm, &mut rhs);
-        sparse_mul(&a.mass, &hc, &mut tmp);
-        sparse_mul(&a.stiffness, &hc, &mut tmp2);
-        for e in 0..n {
-            rhs[e] += alpha * tmp[e] + beta * tmp2[e] - m_iota[e] * ag(t);
-        }
-        sparse_mul(&a.link_damping, &hc, &mut tmp);
-        for e in 0..n {
-            rhs[e] += tmp[e];
-        }
-        solver.solve_in_place(&mut rhs);
+        full.solve((&u, &v, &acc), ag(t), &mut rhs);
         for e in 0..n {
             let (vn, an) = nm.correct(rhs[e], u[e], v[e], acc[e]);
             u[e] = rhs[e];

@@ -129,7 +129,7 @@ fn run_both(case: &Case, bridge: &PreparedBridge, bilinear: bool) -> Pair {
     assert_eq!(reference.len(), rec.steps.len());
     // The stepper's deck accelerations are low-pass filtered at twice the
     // EN 1990 band (docs/DESIGN.md §6): the reference's get the same filter.
-    if let Some(corner) = setup.modal.acceleration_lowpass_hz {
+    if let Some(corner) = setup.modal.acceleration_lowpass_hz() {
         filter_accelerations(&mut reference, corner, case.solver.dt, &|t| {
             inputs.ground_acceleration(t)
         });
