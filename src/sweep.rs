@@ -1080,10 +1080,13 @@ fn run_sample(
 }
 
 fn structure_key(case: &Case) -> String {
+    // Everything `run::structural_setup` reads: the modal reduction and
+    // its deck-acceleration band (the band's modes and filter).
     serde_json::to_string(&(
         &case.bridge,
         case.solver.modes,
         case.solver.max_frequency_hz,
+        case.solver.deck_acceleration_band_hz,
     ))
     .unwrap_or_default()
 }
