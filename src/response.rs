@@ -75,6 +75,37 @@ pub struct SimultaneousWheelRail {
     pub displacements: (f64, f64),
 }
 
+/// The ceiling of the reported derailment coefficient Q/P
+/// (docs/DESIGN.md §6): ten times the most lenient code limit (GB 5599-85's
+/// 1.2 allowable; EN 14363 and vbcv's default take 0.8).
+///
+/// Q/P grows without bound as the flange wheel unloads (P → 0) and has no
+/// meaning once it has lifted (P ≤ 0, where the linearised Hertz spring
+/// of the elastic contact is in tension unless lift-off is on). Above the
+/// ceiling the wheel is unloaded whatever the exact ratio, and the ratio
+/// only follows the non-physical tension, so it is reported as the
+/// ceiling: a limit at or above it is never reached (the paper grids'
+/// 10⁹, "not judged").
+pub const DERAILMENT_COEFFICIENT_CEILING: f64 = 10.0;
+
+/// Q/P of a flange wheel under lateral force `q` and wheel load `p` (N),
+/// saturated at [`DERAILMENT_COEFFICIENT_CEILING`]; NaN stays NaN.
+pub fn derailment_coefficient(q: f64, p: f64) -> f64 {
+    let q = q.abs();
+    if q == 0.0 {
+        return 0.0;
+    }
+    if p <= 0.0 && !q.is_nan() {
+        return DERAILMENT_COEFFICIENT_CEILING;
+    }
+    let ratio = q / p;
+    if ratio > DERAILMENT_COEFFICIENT_CEILING {
+        DERAILMENT_COEFFICIENT_CEILING
+    } else {
+        ratio
+    }
+}
+
 /// Records the envelope; `static_loads` are the static wheel loads (N) of
 /// each wheelset for ΔP/P.
 #[derive(Clone, Debug, Default)]
@@ -163,11 +194,10 @@ impl Recorder for EnvelopeRecorder {
                 // The lateral force is carried by the flange of the wheel it
                 // pushes towards: +z (right) on the right wheel.
                 let p_flange = if q >= 0.0 { pr } else { pl };
-                // A flange wheel that has lifted off (P ≤ 0) makes Q/P
-                // unbounded; it is reported against a thousandth of the
-                // static wheel load, finite and far above any limit.
-                let p_eff = p_flange.max(1e-3 * p0);
-                upd(&mut e.derailment_coefficient, q.abs() / p_eff);
+                upd(
+                    &mut e.derailment_coefficient,
+                    derailment_coefficient(q, p_flange),
+                );
                 let pmin = pl.min(pr);
                 upd(&mut e.wheel_load_reduction, ((p0 - pmin) / p0).max(0.0));
             }
@@ -249,5 +279,28 @@ mod tests {
         assert_eq!(e.wheel_load_reduction, 1.0);
         assert!((e.derailment_coefficient - 3e3 / 2e4).abs() < 1e-15);
         assert_eq!(e.wheel_rail_vert_rel_disp_m, 0.02);
+    }
+
+    #[test]
+    fn derailment_coefficient_saturates_at_the_ceiling() {
+        let c = DERAILMENT_COEFFICIENT_CEILING;
+        assert_eq!(derailment_coefficient(-3e3, 2e4), 3e3 / 2e4);
+        assert_eq!(derailment_coefficient(0.0, -1e3), 0.0);
+        // Unloading: the ratio grows to the ceiling and stays there, and a
+        // lifted wheel (P ≤ 0, the spring in tension) reads the ceiling
+        // whatever its lateral force.
+        assert_eq!(derailment_coefficient(1e4, 1e4 / (0.999 * c)), 0.999 * c);
+        assert_eq!(derailment_coefficient(1e4, 1e4 / (1.001 * c)), c);
+        assert_eq!(derailment_coefficient(1e4, 0.0), c);
+        assert_eq!(derailment_coefficient(5e4, -2e3), c);
+        assert!(derailment_coefficient(f64::NAN, 1e4).is_nan());
+        assert!(derailment_coefficient(f64::NAN, -1e4).is_nan());
+        assert!(derailment_coefficient(1e4, f64::NAN).is_nan());
+        // In the envelope: the lifted wheel's step reads the ceiling.
+        let mut rec = recorder(1);
+        let mut s = step(0.0, &[(0.0, 0.0)]);
+        s.contact = vec![(0, 2e4, -5e2, 3e3)];
+        rec.record(&s);
+        assert_eq!(rec.envelope.derailment_coefficient, c);
     }
 }

@@ -786,18 +786,17 @@ fn wind_loads(
         })
         .collect();
     let nt = field.lateral.first().map(|v| v.len()).unwrap_or(0);
-    let mut modal = vec![0.0; nt * k];
-    // Blocks of time samples, so that a block's rows stay in cache while
-    // every station adds to them (the stations' order, and so every sum,
-    // is that of one pass per station).
-    const BLOCK: usize = 64;
-    for it0 in (0..nt).step_by(BLOCK) {
-        let it1 = (it0 + BLOCK).min(nt);
-        for (st, [inf_l, inf_v]) in stations.iter().zip(&influence) {
-            let di = st.deck_point;
-            let mean = field.mean[di];
-            for it in it0..it1 {
-                let (fl, fv) = crate::excitation::wind::bridge_buffeting_per_length(
+    let ns = stations.len();
+    // The stations' buffeting forces per length (n_t × n_s, per direction)
+    // times their modal influence (n_s × k): one matrix product, summed
+    // over the stations in their order.
+    let (mut fl, mut fv) = (vec![0.0; nt * ns], vec![0.0; nt * ns]);
+    for (j, st) in stations.iter().enumerate() {
+        let di = st.deck_point;
+        let mean = field.mean[di];
+        for it in 0..nt {
+            (fl[it * ns + j], fv[it * ns + j]) =
+                crate::excitation::wind::bridge_buffeting_per_length(
                     &params,
                     mean,
                     field.lateral[di][it],
@@ -805,13 +804,20 @@ fn wind_loads(
                     area,
                     width,
                 );
-                let row = &mut modal[it * k..(it + 1) * k];
-                for ((r, &a), &b) in row.iter_mut().zip(inf_l).zip(inf_v) {
-                    *r += fl * a + fv * b;
-                }
-            }
         }
     }
+    let (inf_l, inf_v): (Vec<f64>, Vec<f64>) = (
+        influence
+            .iter()
+            .flat_map(|i| i[0].iter().copied())
+            .collect(),
+        influence
+            .iter()
+            .flat_map(|i| i[1].iter().copied())
+            .collect(),
+    );
+    let mut modal = vec![0.0; nt * k];
+    crate::solver::kernels::rank2_product(&fl, &fv, &inf_l, &inf_v, (nt, ns, k), &mut modal);
     let vehicles = case
         .vehicles
         .iter()
@@ -869,21 +875,63 @@ fn wind_pre_run(w: &WindLoads, setup: &RunSetup) -> (Vec<f64>, Vec<f64>, Vec<f64
     for s in 0..k {
         q[s] = f[s] / setup.modal.omega[s].powi(2);
     }
+    let damping = &setup.modal.damping[..k];
+    let denominator: Vec<f64> = setup.modal.omega[..k]
+        .iter()
+        .zip(damping)
+        .map(|(&om, &c)| nm.a0 + nm.a1 * c + om * om)
+        .collect();
     for n in 1..=steps {
         let t = w.t0 + n as f64 * w.dt;
         f.iter_mut().for_each(|v| *v = 0.0);
         w.modal_at(t, &mut f);
-        for s in 0..k {
-            let (om, c) = (setup.modal.omega[s], setup.modal.damping[s]);
-            let (hm, hc) = nm.history(q[s], qd[s], qa[s]);
-            let un = (f[s] + hm + c * hc) / (nm.a0 + nm.a1 * c + om * om);
-            let (vn, an) = nm.correct(un, q[s], qd[s], qa[s]);
-            q[s] = un;
-            qd[s] = vn;
-            qa[s] = an;
-        }
+        pre_run_step(&nm, damping, &denominator, &f, [&mut q, &mut qd, &mut qa]);
     }
     (q, qd, qa)
+}
+
+/// One Newmark step of the decoupled modes of [`wind_pre_run`] (the modes
+/// are independent, so the loop over them vectorises).
+fn pre_run_step(nm: &Newmark, c: &[f64], denominator: &[f64], f: &[f64], state: [&mut [f64]; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { pre_run_step_avx2(nm, c, denominator, f, state) };
+    }
+    pre_run_step_body(nm, c, denominator, f, state)
+}
+
+/// [`pre_run_step`] for AVX2, without FMA (bit-identical to the portable
+/// build).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pre_run_step_avx2(
+    nm: &Newmark,
+    c: &[f64],
+    denominator: &[f64],
+    f: &[f64],
+    state: [&mut [f64]; 3],
+) {
+    pre_run_step_body(nm, c, denominator, f, state)
+}
+
+#[inline(always)]
+fn pre_run_step_body(
+    nm: &Newmark,
+    c: &[f64],
+    denominator: &[f64],
+    f: &[f64],
+    [q, qd, qa]: [&mut [f64]; 3],
+) {
+    let modes = q.iter_mut().zip(qd.iter_mut()).zip(qa.iter_mut());
+    for ((((q, qd), qa), (&c, &den)), &f) in modes.zip(c.iter().zip(denominator)).zip(f) {
+        let (hm, hc) = nm.history(*q, *qd, *qa);
+        let un = (f + hm + c * hc) / den;
+        let (vn, an) = nm.correct(un, *q, *qd, *qa);
+        *q = un;
+        *qd = vn;
+        *qa = an;
+    }
 }
 
 impl crate::solver::coupled::TrackInput for RunInputs {
@@ -896,19 +944,11 @@ impl crate::solver::coupled::TrackInput for RunInputs {
         else {
             return [0.0; 4];
         };
-        [
-            RailProfile::LeftVertical,
-            RailProfile::RightVertical,
-            RailProfile::LeftLateral,
-            RailProfile::RightLateral,
-        ]
-        .map(|which| {
-            if self.smooth_track {
-                p.smooth_value(which, x)
-            } else {
-                p.value(which, x)
-            }
-        })
+        if self.smooth_track {
+            p.smooth_values(x)
+        } else {
+            RailProfile::ALL.map(|which| p.value(which, x))
+        }
     }
     fn vertical(&self, line: u32, side: crate::model::fe::RailSide, x: f64) -> f64 {
         // As `rails` evaluates them (one interpolation rule).

@@ -658,6 +658,35 @@ impl RailProfiles {
         let c3 = 1.5 * (p1 - p2) + 0.5 * (p3 - p0);
         p1 + w * (c1 + w * (c2 + w * c3))
     }
+
+    /// The four profiles at `x` by [`Self::smooth_value`] (left vertical,
+    /// right vertical, left lateral, right lateral), bit for bit, with the
+    /// sample index found once when they share their length (as simulated
+    /// profiles do).
+    pub fn smooth_values(&self, x: f64) -> [f64; 4] {
+        let n = self.profiles[0].len();
+        if n < 3 || self.profiles.iter().any(|p| p.len() != n) {
+            return RailProfile::ALL.map(|which| self.smooth_value(which, x));
+        }
+        let t = (x - self.x0) / self.dx;
+        let last = n - 1;
+        if t.is_nan() || t <= 0.0 {
+            return self.profiles.each_ref().map(|p| p[0]);
+        }
+        if t >= last as f64 {
+            return self.profiles.each_ref().map(|p| p[last]);
+        }
+        let j = (t.floor() as usize).min(last - 1);
+        let w = t - j as f64;
+        let (jm, jp) = (j.saturating_sub(1), (j + 2).min(last));
+        self.profiles.each_ref().map(|p| {
+            let (p0, p1, p2, p3) = (p[jm], p[j], p[j + 1], p[jp]);
+            let c1 = 0.5 * (p2 - p0);
+            let c2 = p0 - 2.5 * p1 + 2.0 * p2 - 0.5 * p3;
+            let c3 = 1.5 * (p1 - p2) + 0.5 * (p3 - p0);
+            p1 + w * (c1 + w * (c2 + w * c3))
+        })
+    }
 }
 
 /// Minimum number of harmonics in the band (see the module documentation).
@@ -1176,6 +1205,41 @@ mod tests {
         assert!(cub < lin / 4.0, "cubic {cub:e}, linear {lin:e}");
         assert_eq!(p.smooth_value(which, -1.0), p.value(which, -1.0));
         assert_eq!(p.smooth_value(which, 1e3), p.value(which, 1e3));
+    }
+
+    #[test]
+    fn smooth_values_are_smooth_value_of_each_profile_bit_for_bit() {
+        let dx = 0.05;
+        let prof = |s: f64| {
+            (0..97)
+                .map(|j| (j as f64 * s).sin() * 1e-3)
+                .collect::<Vec<_>>()
+        };
+        let p = RailProfiles {
+            x0: -0.3,
+            dx,
+            profiles: [prof(0.3), prof(0.7), prof(1.1), prof(1.9)],
+        };
+        let xs = (0..1200)
+            .map(|i| -0.5 + i as f64 * 0.0041)
+            .chain([f64::NAN, -1e9, 1e9, 4.5]);
+        for x in xs {
+            let all = p.smooth_values(x);
+            for (which, v) in RailProfile::ALL.into_iter().zip(all) {
+                assert_eq!(v.to_bits(), p.smooth_value(which, x).to_bits(), "x = {x}");
+            }
+        }
+        // Profiles of unequal lengths take the per-profile path.
+        let mut q = p.clone();
+        q.profiles[3].truncate(40);
+        assert_eq!(
+            q.smooth_values(3.0)[3],
+            q.smooth_value(RailProfile::RightLateral, 3.0)
+        );
+        assert_eq!(
+            q.smooth_values(3.0)[0],
+            p.smooth_value(RailProfile::LeftVertical, 3.0)
+        );
     }
 
     fn rel(a: f64, b: f64) -> f64 {

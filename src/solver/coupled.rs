@@ -1663,6 +1663,12 @@ pub struct CoupledStepper {
     b0: Vec<f64>,
     b: Vec<f64>,
     bd: Vec<f64>,
+    /// η₀ = A D⁻¹ b of this step, kept for the iteration's re-solves when
+    /// b does not change between them (no bilinear bearings: the flanges'
+    /// pseudo-forces act on the vehicles, not on b); `eta0_ready` says it
+    /// holds this step's.
+    eta0: Vec<f64>,
+    eta0_ready: bool,
     fa: Vec<f64>,
     qn: Vec<f64>,
     qd_pred: Vec<f64>,
@@ -1942,6 +1948,8 @@ impl CoupledStepper {
             b0: vec![0.0; k],
             b: vec![0.0; k],
             bd: vec![0.0; k],
+            eta0: vec![0.0; m],
+            eta0_ready: false,
             fa: vec![0.0; k],
             qn: vec![0.0; k],
             qd_pred: vec![0.0; k],
@@ -2182,10 +2190,10 @@ impl CoupledStepper {
             self.solve_step(p, env, t, stat, flange.as_ref(), pseudo);
             solves += 1;
             let mut bearings_done = true;
-            if let Some((sm, sup)) = support.as_mut() {
+            if hysteretic && let Some((sm, sup)) = support.as_mut() {
                 let qd = (!stat).then_some(&self.qd[..]);
                 sup.observe(sm, &self.q, qd, &self.grow, &self.f);
-                bearings_done = !hysteretic || sup.update(sm, stat, &mut self.bearing_load);
+                bearings_done = sup.update(sm, stat, &mut self.bearing_load);
             }
             let mut flanges_done = true;
             if let Some(fl) = flange.as_mut() {
@@ -2218,6 +2226,12 @@ impl CoupledStepper {
                 break;
             }
             self.restore_state();
+        }
+        if !hysteretic && let Some((sm, sup)) = support.as_mut() {
+            // Linear bearings only report their deformations: observed
+            // once, at the converged iterate (the state the loop ends on).
+            let qd = (!stat).then_some(&self.qd[..]);
+            sup.observe(sm, &self.q, qd, &self.grow, &self.f);
         }
         if let Some((_, sup)) = support.as_mut() {
             sup.commit();
@@ -2456,6 +2470,7 @@ impl CoupledStepper {
         stat: bool,
         ag: [f64; 2],
     ) {
+        self.eta0_ready = false;
         self.bridge_history(p, stat, ag);
         self.contact_rows(p, track, t, stat);
         self.modal_rows(p);
@@ -2845,45 +2860,53 @@ impl CoupledStepper {
             self.add_flange_loads(p, stat, fl);
         }
         let k = p.bridge.k;
-        self.b.copy_from_slice(&self.b0);
-        if !self.bearing_load.is_empty() {
-            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
-            for s in 0..k {
-                self.b[s] += self.bearing_load[s];
-            }
-        }
-        if !stat {
-            env.add_bridge_modal_force(t, &mut self.b);
-            if let Some(off) = &p.bridge.off_diagonal {
-                // Bearing dashpots' modal coupling, with the predicted
-                // velocities.
-                off.subtract_from(&mut self.b, &self.qd_pred, &mut self.off_scratch);
-            }
-        }
-        // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
-        // `eta`, which the solve overwrites with η.
-        let d_inv: &[f64] = if stat {
-            &self.d_static_inv
+        if self.eta0_ready {
+            self.eta.copy_from_slice(&self.eta0);
         } else {
-            &self.d_dyn_inv
-        };
-        for s in 0..k {
-            self.bd[s] = self.b[s] * d_inv[s];
-        }
-        for c in 0..self.rows.len() {
-            self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
-        }
-        if let Some((sm, r)) = bearing_pseudo_forces
-            && r.iter().any(|&r| r != 0.0)
-        {
-            // The rails' static residual part under the bearing
-            // pseudo-forces (the truncated modes' share of their static
-            // response, by G_r's symmetry the bearings' residual under a
-            // rail load, which `SupportStepper::observe` counts).
-            for c in 0..self.rows.len() {
-                for &(g, w) in &self.grow[c] {
-                    self.eta[c] += w * sm.rail_residual(g, r);
+            self.b.copy_from_slice(&self.b0);
+            if !self.bearing_load.is_empty() {
+                // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
+                for s in 0..k {
+                    self.b[s] += self.bearing_load[s];
                 }
+            }
+            if !stat {
+                env.add_bridge_modal_force(t, &mut self.b);
+                if let Some(off) = &p.bridge.off_diagonal {
+                    // Bearing dashpots' modal coupling, with the predicted
+                    // velocities.
+                    off.subtract_from(&mut self.b, &self.qd_pred, &mut self.off_scratch);
+                }
+            }
+            // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
+            // `eta`, which the solve overwrites with η.
+            let d_inv: &[f64] = if stat {
+                &self.d_static_inv
+            } else {
+                &self.d_dyn_inv
+            };
+            for s in 0..k {
+                self.bd[s] = self.b[s] * d_inv[s];
+            }
+            for c in 0..self.rows.len() {
+                self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
+            }
+            if let Some((sm, r)) = bearing_pseudo_forces
+                && r.iter().any(|&r| r != 0.0)
+            {
+                // The rails' static residual part under the bearing
+                // pseudo-forces (the truncated modes' share of their static
+                // response, by G_r's symmetry the bearings' residual under a
+                // rail load, which `SupportStepper::observe` counts).
+                for c in 0..self.rows.len() {
+                    for &(g, w) in &self.grow[c] {
+                        self.eta[c] += w * sm.rail_residual(g, r);
+                    }
+                }
+            }
+            if self.bearing_load.is_empty() && bearing_pseudo_forces.is_none() {
+                self.eta0.copy_from_slice(&self.eta);
+                self.eta0_ready = true;
             }
         }
         match self.factor {

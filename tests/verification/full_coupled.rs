@@ -202,7 +202,8 @@ fn wheel(p0: &[f64], s: &RefStep, which: usize) -> Vec<f64> {
 }
 
 /// The indicators as `response.rs` defines them, from a history: ΔP/P =
-/// max (P₀ − min(P_L, P_R))/P₀ and Q/P = max |Q|/P of the flange wheel,
+/// max (P₀ − min(P_L, P_R))/P₀ and Q/P = max |Q|/P of the flange wheel
+/// (saturated at the reported ceiling, which these cases stay far below),
 /// over wheelsets on the deck.
 fn wheel_indicators(p0: &[f64], h: &[RefStep]) -> (f64, f64) {
     let (mut dp, mut qp) = (0.0f64, 0.0f64);
@@ -211,7 +212,7 @@ fn wheel_indicators(p0: &[f64], h: &[RefStep]) -> (f64, f64) {
             if s.on_deck[i] {
                 dp = dp.max((p0[i] - c[0].min(c[1])) / p0[i]);
                 let pf = if c[2] >= 0.0 { c[1] } else { c[0] };
-                qp = qp.max(c[2].abs() / pf.max(1e-3 * p0[i]));
+                qp = qp.max(vbcv::response::derailment_coefficient(c[2], pf));
             }
         }
     }
