@@ -382,6 +382,18 @@ fn place_vehicle(
             "vehicle {}: a wheelset starts at x = {x:.2} m, on the deck or within {reach} m of a deck end: the run starts from the static state, so its first moments are a start-up transient; start the vehicle further back (entry_position)",
             i + 1
         ));
+    } else if v.speed > 0.0
+        && case.solver.start_fade_m > 0.0
+        && let Some(x) = offs
+            .iter()
+            .map(|o| v.entry_position + sign * o + sign * case.solver.start_fade_m)
+            .find(|&x| x > -reach && x < span + reach)
+    {
+        warnings.push(format!(
+            "vehicle {}: a wheelset's prescribed inputs are still fading in at x = {x:.2} m, on the deck or within {reach} m of a deck end (case.solver.start_fade_m = {} m): start the vehicle further back (entry_position) or shorten the fade",
+            i + 1,
+            case.solver.start_fade_m
+        ));
     }
     let hunting_index = match v.model {
         VehicleModel::ContainerVehicle(_) => {
@@ -397,6 +409,7 @@ fn place_vehicle(
         kinematics: Kinematics {
             entry: v.entry_position,
             speed: v.speed,
+            start_fade: case.solver.start_fade_m,
             sign,
             stop,
         },

@@ -697,6 +697,17 @@ pub struct SolverParams {
     /// end receives the moment this bending carries, P·r(d)·d for a wheel
     /// at d. 0 = a sharp kink.
     pub approach_rail_bending_m: Option<f64>,
+    /// Travel (m) over which each moving wheelset's prescribed relative
+    /// displacements (track irregularity and hunting, Eq. 3) fade in from
+    /// zero at the start of the run [2.0], by a C² fade of the distance it
+    /// has run. The run starts from the static state, which is consistent
+    /// with a moving wheel only on a smooth track: without the fade the
+    /// wheels start with the profile's slope under them and none of its
+    /// velocity, and the contact rings (on `paper_wind` at 20 m/s, 0.5 P₀
+    /// of wheel load in the first 0.1 s, still 2.6 % at 0.2–0.3 s when the
+    /// front wheelset reaches the joint). The fade should end before the
+    /// joint zone (a warning says when it does not); 0 = no fade.
+    pub start_fade_m: f64,
 }
 
 impl SolverParams {
@@ -726,6 +737,7 @@ impl Default for SolverParams {
             elastic: ElasticContactParams::default(),
             approach_transition_m: 3.0,
             approach_rail_bending_m: None,
+            start_fade_m: 2.0,
         }
     }
 }
@@ -922,6 +934,7 @@ fn validate_solver(s: &SolverParams, file: &Path) -> Result<()> {
             "approach_rail_bending_m",
             s.approach_rail_bending_m.unwrap_or(0.0),
         ),
+        ("start_fade_m", s.start_fade_m),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(Refusal::new(

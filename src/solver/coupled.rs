@@ -1049,9 +1049,32 @@ pub struct Kinematics {
     /// Optional stop: (position of the centre where it stops, deceleration
     /// m/s²).
     pub stop: Option<(f64, f64)>,
+    /// Travel (m) over which the prescribed relative displacements of each
+    /// wheelset (irregularity and hunting, Eq. 3) fade in from zero, by
+    /// the C² fade ξ³(10 − 15ξ + 6ξ²) of the distance it has run: the run
+    /// starts from the static state, which is consistent with a moving
+    /// wheel only on a smooth track (docs/DESIGN.md §3.3, "A consistent
+    /// start"). 0: no fade (and none for a vehicle at rest).
+    pub start_fade: f64,
 }
 
 impl Kinematics {
+    /// The fade factor of the prescribed inputs at position `x` of a
+    /// wheelset that started at `x0` (see [`Kinematics::start_fade`]).
+    pub fn prescribed_fade(&self, x0: f64, x: f64) -> f64 {
+        if self.start_fade <= 0.0 || self.speed <= 0.0 {
+            return 1.0;
+        }
+        let xi = self.sign * (x - x0) / self.start_fade;
+        if xi <= 0.0 {
+            0.0
+        } else if xi >= 1.0 {
+            1.0
+        } else {
+            xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi)
+        }
+    }
+
     /// Centre position at time t (m) and velocity dx/dt (m/s).
     pub fn at(&self, t: f64) -> (f64, f64) {
         let free = (
@@ -1806,6 +1829,7 @@ fn wheelset_rows(
     coords: (bool, bool),
     track: &dyn TrackInput,
     hunting: Option<usize>,
+    fade: f64,
     interp: &mut [RailInterpolation; 3],
     rows: &mut [Vec<(usize, f64)>],
     r: &mut [f64],
@@ -1830,12 +1854,13 @@ fn wheelset_rows(
         il.add_vertical(0.5 / half, &mut rows[k]);
         ir.add_vertical(-0.5 / half, &mut rows[k]);
     }
-    prescribed(veh.line, x, half, coords, track, hunting, r);
+    prescribed(veh.line, x, half, coords, track, hunting, fade, r);
     !(il.is_off_bridge() && ir.is_off_bridge())
 }
 
 /// The prescribed relative displacements of one wheelset's coordinates
 /// (as in [`wheelset_rows`], without the interpolation).
+#[allow(clippy::too_many_arguments)]
 fn prescribed(
     line: u32,
     x: f64,
@@ -1843,6 +1868,7 @@ fn prescribed(
     coords: (bool, bool),
     track: &dyn TrackInput,
     hunting: Option<usize>,
+    fade: f64,
     r: &mut [f64],
 ) {
     let [vl, vr, ll, lr] = track.rails(line, x);
@@ -1854,6 +1880,12 @@ fn prescribed(
     }
     if coords.1 {
         r[k] = (vl - vr) / (2.0 * half);
+    }
+    if fade != 1.0 {
+        let n = 1 + coords.0 as usize + coords.1 as usize;
+        for rc in &mut r[..n] {
+            *rc *= fade;
+        }
     }
 }
 
@@ -2542,6 +2574,8 @@ impl CoupledStepper {
                 let hunt = veh.hunting_index.map(|h| h + j);
                 let first = base + ws.y;
                 let x = xc + veh.kinematics.sign * ws.offset;
+                let x0 = veh.kinematics.entry + veh.kinematics.sign * ws.offset;
+                let fade = |x: f64| veh.kinematics.prescribed_fade(x0, x);
                 let span = first..first + nco;
                 let mut block = None;
                 let fast = template.and_then(|t| {
@@ -2573,6 +2607,7 @@ impl CoupledStepper {
                         coords,
                         track,
                         hunt,
+                        fade(x),
                         &mut self.r[span.clone()],
                     );
                     self.row_on[span.clone()].fill(on_b);
@@ -2586,6 +2621,7 @@ impl CoupledStepper {
                         coords,
                         track,
                         hunt,
+                        fade(x),
                         &mut self.interp,
                         &mut self.rows[span.clone()],
                         &mut self.r[span.clone()],
@@ -2612,6 +2648,7 @@ impl CoupledStepper {
                             coords,
                             track,
                             hunt,
+                            fade(x + dx),
                             &mut out[first..first + nco],
                         );
                     }
@@ -3308,6 +3345,45 @@ impl CoupledStepper {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_start_fade_is_a_c2_ramp_of_the_distance_run() {
+        let k = |sign: f64, speed: f64, start_fade: f64| Kinematics {
+            entry: 3.0,
+            speed,
+            sign,
+            stop: None,
+            start_fade,
+        };
+        let fwd = k(1.0, 20.0, 2.0);
+        let x0 = 3.0 - 1.5;
+        assert_eq!(fwd.prescribed_fade(x0, x0), 0.0);
+        assert_eq!(fwd.prescribed_fade(x0, x0 - 0.1), 0.0);
+        assert_eq!(fwd.prescribed_fade(x0, x0 + 2.0), 1.0);
+        assert_eq!(fwd.prescribed_fade(x0, x0 + 7.0), 1.0);
+        assert!((fwd.prescribed_fade(x0, x0 + 1.0) - 0.5).abs() < 1e-15);
+        // C²: first and second differences vanish at both ends like h³.
+        let f = |x: f64| fwd.prescribed_fade(x0, x);
+        for (end, h) in [(x0, 1e-3), (x0 + 2.0, 1e-3)] {
+            let d1 = (f(end + h) - f(end - h)) / (2.0 * h);
+            let d2 = (f(end + h) - 2.0 * f(end) + f(end - h)) / (h * h);
+            assert!(d1.abs() < 1e-5 && d2.abs() < 1e-2, "{end}: {d1:e} {d2:e}");
+        }
+        // Monotone in between.
+        let mut last = 0.0;
+        for i in 0..=200 {
+            let v = f(x0 + 2.0 * i as f64 / 200.0);
+            assert!(v >= last);
+            last = v;
+        }
+        // Running towards −x the distance is measured the other way.
+        let back = k(-1.0, 20.0, 2.0);
+        assert_eq!(back.prescribed_fade(x0, x0 + 0.5), 0.0);
+        assert!((back.prescribed_fade(x0, x0 - 1.0) - 0.5).abs() < 1e-15);
+        // No fade: none asked for, or a vehicle at rest.
+        assert_eq!(k(1.0, 20.0, 0.0).prescribed_fade(x0, x0), 1.0);
+        assert_eq!(k(1.0, 0.0, 2.0).prescribed_fade(x0, x0), 1.0);
+    }
     use rand::{RngExt, SeedableRng};
 
     /// The reference crossing's bridge and vehicles.
@@ -3457,6 +3533,7 @@ mod tests {
                     (true, true),
                     &SmoothTrack,
                     None,
+                    1.0,
                     &mut interp,
                     &mut rows,
                     &mut r,

@@ -141,6 +141,9 @@ pub struct RefVehicle {
     pub sign: f64,
     /// Global index of its first wheelset for the hunting draws.
     pub hunting: Option<usize>,
+    /// Travel (m) over which each wheelset's prescribed r fades in from
+    /// zero (the case's `start_fade_m`; 0: none).
+    pub start_fade: f64,
 }
 
 /// The reference problem.
@@ -411,12 +414,23 @@ fn wheelset(
             .collect::<Vec<_>>()
     };
     let hunt = |x: f64| rv.hunting.map_or(0.0, |h| track.hunting(h + j, x));
+    // The start fade, written here on its own: the smoothstep of degree
+    // five in the distance this wheelset has run.
+    let x_start = rv.entry + rv.sign * ws.offset;
+    let fade = |x: f64| {
+        if rv.start_fade <= 0.0 || rv.speed <= 0.0 {
+            return 1.0;
+        }
+        let u = (rv.sign * (x - x_start) / rv.start_fade).clamp(0.0, 1.0);
+        6.0 * u.powi(5) - 15.0 * u.powi(4) + 10.0 * u.powi(3)
+    };
     let r_at = |x: f64| {
         let [a, bb, c, d] = track.rails(rv.line, x);
+        let f = fade(x);
         (
-            0.5 * (a + bb),
-            0.5 * (c + d) + hunt(x),
-            (a - bb) / (2.0 * b),
+            f * (0.5 * (a + bb)),
+            f * (0.5 * (c + d) + hunt(x)),
+            f * ((a - bb) / (2.0 * b)),
         )
     };
     let mut rows = vec![(ws.y, comb(&vl, 0.5, &vr, 0.5))];

@@ -834,6 +834,7 @@ fn parked_container_vehicle_through_the_stepper_matches_the_full_fe_model() {
                 speed: 1e-9,
                 sign: 1.0,
                 stop: None,
+                start_fade: 0.0,
             },
             line,
             hunting_index: None,

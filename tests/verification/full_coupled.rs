@@ -104,6 +104,7 @@ fn run_both(case: &Case, bridge: &PreparedBridge, bilinear: bool) -> Pair {
                     RunningDirection::MinusX => -1.0,
                 },
                 hunting: h,
+                start_fade: case.solver.start_fade_m,
                 matrices,
             }
         })

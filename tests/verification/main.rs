@@ -23,5 +23,6 @@ mod indicators;
 mod lift_off;
 mod reliability_stats;
 mod similitude;
+mod start_fade;
 mod track_shapes;
 mod vehicle_wind;

@@ -299,6 +299,10 @@ irregularity = "china-60kg-seamless"
 dt = 0.002
 duration = 0.8
 max_frequency_hz = 12.0
+# The run is 3.2 m of travel: with the start fade (2 m) the track hardly
+# acts and every cell is decided in the first round; the schedule this
+# test needs (a second round to be killed in) is the sharp start's.
+start_fade_m = 0.0
 "#;
 
 #[test]

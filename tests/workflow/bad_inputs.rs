@@ -523,6 +523,11 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["case.solver.deck_acceleration_band_hz", "-30"],
         ),
         Bad::new(
+            "negative-start-fade",
+            FAST_GRID.replace("modes = 4\n", "modes = 4\nstart_fade_m = -2.0\n"),
+            &["case.solver.start_fade_m", "-2"],
+        ),
+        Bad::new(
             "unknown-limit",
             format!("{FAST_GRID}[limits]\nbridge_lat_acc = 1.0\n"),
             &["bridge_lat_acc"],
