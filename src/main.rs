@@ -93,17 +93,26 @@ enum Command {
     /// settings, with the bridge's modal cut-off doubled and with dt
     /// halved, and each indicator's relative change. A grid file probes
     /// the cells a sweep probes (per distinct bridge, cut-off, dt and
-    /// contact, the fastest cell), against its `[sweep]
-    /// convergence_tolerance`.
+    /// contact, the fastest cell; every cell with --every-cell) and its
+    /// `[sweep] convergence_samples`, against its `[sweep]
+    /// convergence_tolerance`; it exits 1 when a probe is not converged.
     #[command(
-        after_help = "Examples:\n  vbcv converge grids/all_excitations.toml\n  vbcv converge grids/nightly.toml --sample 2"
+        after_help = "Examples:\n  vbcv converge grids/all_excitations.toml\n  vbcv converge grids/nightly.toml --sample 2\n  vbcv converge grids/paper_wind.toml --every-cell --samples 3"
     )]
     Converge {
         /// A case or grid file.
         file: PathBuf,
-        /// Monte Carlo sample index.
+        /// Monte Carlo sample index (the first, with --samples).
         #[arg(long, default_value_t = 0)]
         sample: u64,
+        /// How many consecutive samples to probe [a grid's
+        /// `convergence_samples`, else 1].
+        #[arg(long)]
+        samples: Option<u64>,
+        /// Probe every cell of a grid (one line each), not only the cells a
+        /// sweep probes.
+        #[arg(long)]
+        every_cell: bool,
     },
     /// Run a parametric sweep: cells × Monte Carlo samples on a thread pool,
     /// with samples.parquet, cells.parquet, speed-limit tables, safety-zone
@@ -228,7 +237,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Static { file, json } => static_deflection(&file, json),
         Command::Run { file, out, sample } => run_case(&file, &out, sample),
         Command::Excitation { file, out, sample } => excitation(&file, &out, sample),
-        Command::Converge { file, sample } => converge(&file, sample),
+        Command::Converge {
+            file,
+            sample,
+            samples,
+            every_cell,
+        } => converge(&file, sample, samples, every_cell),
         Command::Sweep {
             file,
             out,
@@ -665,8 +679,14 @@ fn export_model(file: &std::path::Path, out: Option<PathBuf>) -> anyhow::Result<
 }
 
 /// `vbcv converge`: the probe of a case, or of the cells a grid's sweep
-/// probes.
-fn converge(file: &std::path::Path, sample: u64) -> anyhow::Result<()> {
+/// probes (or of every cell); an error (exit 1) when a grid's probe is not
+/// converged.
+fn converge(
+    file: &std::path::Path,
+    sample: u64,
+    samples: Option<u64>,
+    every_cell: bool,
+) -> anyhow::Result<()> {
     use vbcv::excitation::seeding::SampleKey;
     let text = std::fs::read_to_string(file).map_err(|source| VbcvError::Input {
         path: file.to_path_buf(),
@@ -676,46 +696,100 @@ fn converge(file: &std::path::Path, sample: u64) -> anyhow::Result<()> {
         .parse::<toml::Table>()
         .map(|t| t.contains_key("sweep"))
         .unwrap_or(false);
+    if samples == Some(0) {
+        return Err(VbcvError::Invalid {
+            file: file.to_path_buf(),
+            key: "--samples".into(),
+            value: "0".into(),
+            reason: "at least 1 sample to probe".into(),
+        }
+        .into());
+    }
     let t0 = std::time::Instant::now();
     if !is_grid {
+        if every_cell {
+            anyhow::bail!("{}: --every-cell needs a grid file", file.display());
+        }
         let case = load_case(file)?;
         let b = prepared(&case)?;
-        let r =
-            vbcv::convergence::probe_case(&case, &b, None, SampleKey::single(case.seed, sample))
+        for s in sample..sample + samples.unwrap_or(1) {
+            let r = vbcv::convergence::probe_case(&case, &b, None, SampleKey::single(case.seed, s))
                 .map_err(|e| attach_file(e, &case))?;
-        println!("{}: sample {sample}", case.name);
-        print!("{}", r.table());
-        println!(
-            "largest change {:.2} % ({:.1} s)",
-            100.0 * r.worst(),
-            t0.elapsed().as_secs_f64()
-        );
+            println!("{}: sample {s}", case.name);
+            print!("{}", r.table());
+            println!(
+                "largest change {:.2} % ({:.1} s)",
+                100.0 * r.worst(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
         return Ok(());
     }
     let plan = vbcv::sweep::plan_sweep(file)?;
     let cases: Vec<&Case> = plan.cells.iter().map(|c| &c.case).collect();
-    for i in vbcv::convergence::probe_cells(&cases) {
+    let cells = if every_cell {
+        (0..plan.cells.len()).collect()
+    } else {
+        vbcv::convergence::probe_cells(&cases)
+    };
+    let n = samples.unwrap_or(plan.convergence_samples as u64);
+    let tol = plan.convergence_tolerance;
+    let (mut probes, mut failed, mut worst) = (0usize, 0usize, (0.0f64, String::new()));
+    for i in cells {
         let cell = &plan.cells[i];
         let b = prepared(&cell.case)?;
-        let key = SampleKey {
-            base_seed: plan.seed,
-            cell: cell.index,
-            sample,
-        };
-        let r = vbcv::convergence::probe_case(&cell.case, &b, None, key)
-            .map_err(|e| attach_file(e, &cell.case))?;
-        println!("{}: {}, sample {sample}", plan.name, cell.describe());
-        print!("{}", r.table());
-        match vbcv::sweep::convergence_warning(&plan, &r) {
-            Some(w) => println!("  NOT CONVERGED: {w}"),
-            None => println!(
-                "  converged: every change within {} % (largest {:.2} %)",
-                100.0 * plan.convergence_tolerance,
-                100.0 * r.worst()
-            ),
+        for s in sample..sample + n {
+            let key = SampleKey {
+                base_seed: plan.seed,
+                cell: cell.index,
+                sample: s,
+            };
+            let r = vbcv::convergence::probe_case(&cell.case, &b, None, key)
+                .map_err(|e| attach_file(e, &cell.case))?;
+            probes += 1;
+            let warning = vbcv::sweep::convergence_warning(&plan, &r);
+            failed += warning.is_some() as usize;
+            if r.worst() > worst.0 {
+                worst = (r.worst(), format!("{}, sample {s}", cell.describe()));
+            }
+            if every_cell {
+                println!(
+                    "{}, sample {s}: largest change {:.2} %{}",
+                    cell.describe(),
+                    100.0 * r.worst(),
+                    warning.map_or(String::new(), |_| format!(
+                        "  NOT CONVERGED: {}",
+                        r.exceedances(tol).join("; ")
+                    ))
+                );
+                continue;
+            }
+            println!("{}: {}, sample {s}", plan.name, cell.describe());
+            print!("{}", r.table());
+            match warning {
+                Some(w) => println!("  NOT CONVERGED: {w}"),
+                None => println!(
+                    "  converged: every change within {} % (largest {:.2} %)",
+                    100.0 * tol,
+                    100.0 * r.worst()
+                ),
+            }
         }
     }
-    println!("({:.1} s)", t0.elapsed().as_secs_f64());
+    println!(
+        "{probes} probe(s), {failed} not converged to {} %; largest change {:.2} % ({}) ({:.1} s)",
+        100.0 * tol,
+        100.0 * worst.0,
+        worst.1,
+        t0.elapsed().as_secs_f64()
+    );
+    if failed > 0 {
+        anyhow::bail!(
+            "{}: {failed} of {probes} probe(s) not converged to {} %",
+            file.display(),
+            100.0 * tol
+        );
+    }
     Ok(())
 }
 

@@ -109,6 +109,15 @@ pub struct RawSweep {
     /// accepts without a warning (docs/DESIGN.md §7.1) [0.02]; > 0.
     #[serde(default = "convergence_tolerance")]
     pub convergence_tolerance: f64,
+    /// How many Monte Carlo samples (0, 1, …) of each probed cell the
+    /// discretisation probe runs [1]; ≥ 1. One sample can pass settings
+    /// another fails (docs/DESIGN.md §7.1).
+    #[serde(default = "one_usize")]
+    pub convergence_samples: usize,
+}
+
+fn one_usize() -> usize {
+    1
 }
 
 fn confidence() -> f64 {
@@ -217,6 +226,9 @@ pub struct SweepPlan {
     /// `[sweep] convergence_tolerance`: the discretisation probe warns
     /// above this relative change.
     pub convergence_tolerance: f64,
+    /// `[sweep] convergence_samples`: samples 0 … n − 1 of each probed
+    /// cell are probed.
+    pub convergence_samples: usize,
 }
 
 /// A TOML value as the user wrote it (TOML text, not Rust debug text).
@@ -572,6 +584,7 @@ pub fn plan_sweep(path: &Path) -> Result<SweepPlan> {
         grid_hash: Fnv1a::of(canonical.as_bytes()),
         confidence: s.confidence,
         convergence_tolerance: s.convergence_tolerance,
+        convergence_samples: s.convergence_samples,
     })
 }
 
@@ -590,6 +603,12 @@ fn check_sweep_settings(s: &RawSweep, limits: &LimitOverrides, path: &Path) -> R
             "a relative change, > 0 and finite (e.g. 0.02 for 2 %)",
         )
         .in_file(path));
+    }
+    if s.convergence_samples == 0 {
+        return Err(
+            Refusal::new("sweep.convergence_samples", 0, "at least 1 sample to probe")
+                .in_file(path),
+        );
     }
     if let Err(aggregate::AggregateError::BadValue { detail, .. }) = s.rule.validate() {
         let fraction = match s.rule {
@@ -1306,7 +1325,10 @@ pub fn prepare_sweep(plan: &SweepPlan) -> Result<PreparedSweep> {
         convergence: (Vec::new(), 0.0),
     };
     let t1 = std::time::Instant::now();
-    let probes = convergence_probe(plan, &prepared, 0)?;
+    let mut probes = Vec::new();
+    for sample in 0..plan.convergence_samples as u64 {
+        probes.extend(convergence_probe(plan, &prepared, sample)?);
+    }
     for r in &probes {
         if let Some(w) = convergence_warning(plan, r) {
             prepared.warnings.push(w);

@@ -349,6 +349,11 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["sweep.convergence_tolerance", "inf"],
         ),
         Bad::new(
+            "zero-convergence-samples",
+            with_sweep("convergence_samples = 0"),
+            &["sweep.convergence_samples", "0"],
+        ),
+        Bad::new(
             "unknown-rule",
             with_sweep("rule = { rule = \"mean-below-limit\" }"),
             &["mean-below-limit"],

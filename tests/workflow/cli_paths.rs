@@ -154,7 +154,6 @@ fn converge_prints_the_library_probe_of_a_case_and_of_a_grid() {
     let grid = format!("[sweep]\nsamples = 2\nseed = 5\nspeed = [10.0, 20.0]\n{PROBE_CASE}");
     std::fs::write(&grid_file, grid).expect("write");
     let (code, out, err) = vbcv(&["converge", grid_file.to_str().expect("utf8")]);
-    assert_eq!(code, 0, "{err}");
     let plan = vbcv::sweep::plan_sweep(&grid_file).expect("plan");
     let cases: Vec<_> = plan.cells.iter().map(|c| &c.case).collect();
     let probed = vbcv::convergence::probe_cells(&cases);
@@ -172,13 +171,21 @@ fn converge_prints_the_library_probe_of_a_case_and_of_a_grid() {
         "{out}"
     );
     assert!(out.contains(&r.table()), "the library's table:\n{out}");
+    // Exit 1 when the probe is not converged.
     match vbcv::sweep::convergence_warning(&plan, &r) {
-        Some(w) => assert!(out.contains(&format!("  NOT CONVERGED: {w}")), "{out}"),
-        None => assert!(
-            out.contains("  converged: every change within 2 %"),
-            "{out}"
-        ),
+        Some(w) => {
+            assert_eq!(code, 1, "{err}");
+            assert!(out.contains(&format!("  NOT CONVERGED: {w}")), "{out}")
+        }
+        None => {
+            assert_eq!(code, 0, "{err}");
+            assert!(
+                out.contains("  converged: every change within 2 %"),
+                "{out}"
+            )
+        }
     }
+    assert!(out.contains("1 probe(s), "), "{out}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -316,3 +316,82 @@ print("pyarrow ok")
         .expect("python");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn the_probe_takes_convergence_samples_and_converge_can_probe_every_cell() {
+    let d = scratch("sweep", "probe-samples");
+    let text = GRID.replace("batch = 2", "batch = 2\nconvergence_samples = 2");
+    let grid = grid_file(&d, &text);
+    let plan = plan_sweep(&grid).expect("plan");
+    assert_eq!(plan.convergence_samples, 2);
+    run_sweep(&plan, &opts(&d.join("out"), 2, (0, 1))).expect("sweep");
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("out/manifest.json")).expect("manifest"),
+    )
+    .expect("json");
+    // Samples 0 and 1 of each of the two probed cells (rigid, LRB).
+    let probes = m["convergence"]["probes"].as_array().expect("probes");
+    assert_eq!(probes.len(), 4);
+    let mut keys: Vec<(u64, u64)> = probes
+        .iter()
+        .map(|p| {
+            (
+                p["cell"].as_u64().expect("c"),
+                p["sample"].as_u64().expect("s"),
+            )
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    assert_eq!(keys.len(), 4, "{keys:?}");
+    assert!(keys.iter().any(|k| k.1 == 1));
+    // The same cell's two samples differ (each its own draws).
+    let value = |cell: u64, sample: u64| {
+        let p = probes
+            .iter()
+            .find(|p| p["cell"] == cell && p["sample"] == sample)
+            .expect("probe");
+        p["indicators"]["bridge_vert_acc_mps2"]["values"][0]
+            .as_f64()
+            .expect("value")
+    };
+    let c = keys[0].0;
+    assert_ne!(value(c, 0), value(c, 1), "samples 0 and 1 differ");
+
+    // `vbcv converge --every-cell`: one line per cell and sample, and a
+    // summary; exit 1 when one is not converged (this 12 Hz, 2 ms grid is
+    // not: the probe is meant to say so), and the count in the error.
+    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
+        .args(["converge", grid.to_str().expect("utf8"), "--every-cell"])
+        .args(["--samples", "2"])
+        .output()
+        .expect("converge");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let lines = stdout
+        .lines()
+        .filter(|l| l.contains("largest change"))
+        .count();
+    assert_eq!(lines, 4 * 2 + 1, "{stdout}");
+    assert!(stdout.contains("8 probe(s)"), "{stdout}");
+    let failed = stdout
+        .lines()
+        .filter(|l| l.contains("NOT CONVERGED"))
+        .count();
+    if failed > 0 {
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains(&format!("{failed} of 8 probe(s) not converged")),
+            "{stderr}"
+        );
+    } else {
+        assert!(out.status.success(), "{stderr}");
+    }
+    // --samples 0 is refused, naming the flag.
+    let out = Command::new(env!("CARGO_BIN_EXE_vbcv"))
+        .args(["converge", grid.to_str().expect("utf8"), "--samples", "0"])
+        .output()
+        .expect("converge");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--samples"));
+}
