@@ -778,28 +778,26 @@ fn wind_loads(
     let stations = bridge_wind_stations(model, &field.points, &params);
     let (area, width) = bridge_wind_section(&case.bridge, &params);
     // Each station's force goes to the nearest node of every rail, shared
-    // equally; its modal load vector per direction.
+    // equally; its modal load vector per direction: the rows of the
+    // lateral and vertical influence matrices (n_s × k).
     let nr = model.rails.len().max(1) as f64;
-    let influence: Vec<[Vec<f64>; 2]> = stations
-        .iter()
-        .map(|st| {
-            let mut inf = [vec![0.0; k], vec![0.0; k]];
-            for node in st.rail_nodes.iter().flatten() {
-                for (slot, d) in [(0usize, 2usize), (1, 1)] {
-                    if let Some(eq) = bridge.assembled.dof_map.eq(*node, d)
-                        && let Some(phi) = setup.modal.phi_row(eq)
-                    {
-                        for s in 0..k {
-                            inf[slot][s] += phi[s] * st.tributary_m / nr;
-                        }
+    let ns = stations.len();
+    let mut influence = [vec![0.0; ns * k], vec![0.0; ns * k]];
+    for (j, st) in stations.iter().enumerate() {
+        for node in st.rail_nodes.iter().flatten() {
+            for (slot, d) in [(0usize, 2usize), (1, 1)] {
+                if let Some(eq) = bridge.assembled.dof_map.eq(*node, d)
+                    && let Some(phi) = setup.modal.phi_row(eq)
+                {
+                    let row = &mut influence[slot][j * k..(j + 1) * k];
+                    for s in 0..k {
+                        row[s] += phi[s] * st.tributary_m / nr;
                     }
                 }
             }
-            inf
-        })
-        .collect();
+        }
+    }
     let nt = field.lateral.first().map(|v| v.len()).unwrap_or(0);
-    let ns = stations.len();
     // The stations' buffeting forces per length (n_t × n_s, per direction)
     // times their modal influence (n_s × k): one matrix product, summed
     // over the stations in their order.
@@ -819,18 +817,9 @@ fn wind_loads(
                 );
         }
     }
-    let (inf_l, inf_v): (Vec<f64>, Vec<f64>) = (
-        influence
-            .iter()
-            .flat_map(|i| i[0].iter().copied())
-            .collect(),
-        influence
-            .iter()
-            .flat_map(|i| i[1].iter().copied())
-            .collect(),
-    );
+    let [inf_l, inf_v] = &influence;
     let mut modal = vec![0.0; nt * k];
-    crate::solver::kernels::rank2_product(&fl, &fv, &inf_l, &inf_v, (nt, ns, k), &mut modal);
+    crate::solver::kernels::rank2_product(&fl, &fv, inf_l, inf_v, (nt, ns, k), &mut modal);
     let vehicles = case
         .vehicles
         .iter()

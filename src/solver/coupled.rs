@@ -523,7 +523,12 @@ impl ApproachJoint {
 /// The C² smooth fade s = ξ³(10 − 15ξ + 6ξ²), ξ = 1 − dist/len: one at
 /// the deck end, zero with zero slope and curvature at `len`.
 fn approach_fade(dist: f64, len: f64) -> f64 {
-    let xi = 1.0 - dist / len;
+    c2_fade(1.0 - dist / len)
+}
+
+/// ξ³(10 − 15ξ + 6ξ²) for ξ in [0, 1]: 0 and 1 at the ends, with zero slope
+/// and curvature there (the joint's fades and the start fade).
+fn c2_fade(xi: f64) -> f64 {
     xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi)
 }
 
@@ -1071,7 +1076,7 @@ impl Kinematics {
         } else if xi >= 1.0 {
             1.0
         } else {
-            xi * xi * xi * (10.0 - 15.0 * xi + 6.0 * xi * xi)
+            c2_fade(xi)
         }
     }
 
@@ -2896,55 +2901,10 @@ impl CoupledStepper {
         if let Some(fl) = flanged {
             self.add_flange_loads(p, stat, fl);
         }
-        let k = p.bridge.k;
         if self.eta0_ready {
             self.eta.copy_from_slice(&self.eta0);
         } else {
-            self.b.copy_from_slice(&self.b0);
-            if !self.bearing_load.is_empty() {
-                // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
-                for s in 0..k {
-                    self.b[s] += self.bearing_load[s];
-                }
-            }
-            if !stat {
-                env.add_bridge_modal_force(t, &mut self.b);
-                if let Some(off) = &p.bridge.off_diagonal {
-                    // Bearing dashpots' modal coupling, with the predicted
-                    // velocities.
-                    off.subtract_from(&mut self.b, &self.qd_pred, &mut self.off_scratch);
-                }
-            }
-            // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
-            // `eta`, which the solve overwrites with η.
-            let d_inv: &[f64] = if stat {
-                &self.d_static_inv
-            } else {
-                &self.d_dyn_inv
-            };
-            for s in 0..k {
-                self.bd[s] = self.b[s] * d_inv[s];
-            }
-            for c in 0..self.rows.len() {
-                self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
-            }
-            if let Some((sm, r)) = bearing_pseudo_forces
-                && r.iter().any(|&r| r != 0.0)
-            {
-                // The rails' static residual part under the bearing
-                // pseudo-forces (the truncated modes' share of their static
-                // response, by G_r's symmetry the bearings' residual under a
-                // rail load, which `SupportStepper::observe` counts).
-                for c in 0..self.rows.len() {
-                    for &(g, w) in &self.grow[c] {
-                        self.eta[c] += w * sm.rail_residual(g, r);
-                    }
-                }
-            }
-            if self.bearing_load.is_empty() && bearing_pseudo_forces.is_none() {
-                self.eta0.copy_from_slice(&self.eta);
-                self.eta0_ready = true;
-            }
+            self.rails_without_contact(p, env, t, stat, bearing_pseudo_forces);
         }
         match self.factor {
             ContactFactor::Symmetric => self.solve_symmetric(p),
@@ -2955,6 +2915,69 @@ impl CoupledStepper {
         self.update_vehicles(p, stat);
         if flanged.is_some() {
             self.remove_flange_loads();
+        }
+    }
+
+    /// η₀, the rails' motion without contact forces, into `eta` (which the
+    /// contact solve overwrites with η): A D⁻¹ b for the step's modal
+    /// right-hand side b (with the bearing pseudo-force load, the wind and
+    /// the dashpots' coupling), plus the rails' static residual part under
+    /// the bilinear bearings' pseudo-forces. Kept in `eta0` for the
+    /// iteration's re-solves when b cannot change between them.
+    #[inline(always)]
+    fn rails_without_contact(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        env: &dyn EnvironmentInput,
+        t: f64,
+        stat: bool,
+        bearing_pseudo_forces: Option<(&super::bearings::SupportModal, &[f64])>,
+    ) {
+        let k = p.bridge.k;
+        self.b.copy_from_slice(&self.b0);
+        if !self.bearing_load.is_empty() {
+            // The bilinear bearings' pseudo-forces (docs/DESIGN.md §5).
+            for s in 0..k {
+                self.b[s] += self.bearing_load[s];
+            }
+        }
+        if !stat {
+            env.add_bridge_modal_force(t, &mut self.b);
+            if let Some(off) = &p.bridge.off_diagonal {
+                // Bearing dashpots' modal coupling, with the predicted
+                // velocities.
+                off.subtract_from(&mut self.b, &self.qd_pred, &mut self.off_scratch);
+            }
+        }
+        // η₀ = A D⁻¹ b (the rails' motion without contact forces) goes into
+        // `eta`, which the solve overwrites with η.
+        let d_inv: &[f64] = if stat {
+            &self.d_static_inv
+        } else {
+            &self.d_dyn_inv
+        };
+        for s in 0..k {
+            self.bd[s] = self.b[s] * d_inv[s];
+        }
+        for c in 0..self.rows.len() {
+            self.eta[c] = dot(&self.a[c * k..(c + 1) * k], &self.bd);
+        }
+        if let Some((sm, r)) = bearing_pseudo_forces
+            && r.iter().any(|&r| r != 0.0)
+        {
+            // The rails' static residual part under the bearing
+            // pseudo-forces (the truncated modes' share of their static
+            // response, by G_r's symmetry the bearings' residual under a
+            // rail load, which `SupportStepper::observe` counts).
+            for c in 0..self.rows.len() {
+                for &(g, w) in &self.grow[c] {
+                    self.eta[c] += w * sm.rail_residual(g, r);
+                }
+            }
+        }
+        if self.bearing_load.is_empty() && bearing_pseudo_forces.is_none() {
+            self.eta0.copy_from_slice(&self.eta);
+            self.eta0_ready = true;
         }
     }
 
@@ -3345,6 +3368,7 @@ impl CoupledStepper {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
 
     #[test]
     fn the_start_fade_is_a_c2_ramp_of_the_distance_run() {
@@ -3384,7 +3408,6 @@ mod tests {
         assert_eq!(k(1.0, 20.0, 0.0).prescribed_fade(x0, x0), 1.0);
         assert_eq!(k(1.0, 0.0, 2.0).prescribed_fade(x0, x0), 1.0);
     }
-    use rand::{RngExt, SeedableRng};
 
     /// The reference crossing's bridge and vehicles.
     fn reference() -> (crate::prepare::PreparedBridge, crate::run::RunSetup) {
