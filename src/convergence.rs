@@ -209,9 +209,12 @@ impl ConvergenceReport {
 }
 
 /// The case with its modal cut-off doubled: twice the modes when they are
-/// given by count, else twice `max_frequency_hz`.
+/// given by count, else twice `max_frequency_hz`; every mode below it is
+/// kept (`min_mode_participation` = 0), so the probe checks the modes the
+/// case's participation drops as well as those above its cut-off.
 pub fn doubled_cutoff(case: &Case) -> Case {
     let mut c = case.clone();
+    c.solver.min_mode_participation = 0.0;
     match c.solver.modes {
         Some(n) => c.solver.modes = Some(2 * n),
         None => c.solver.max_frequency_hz *= 2.0,

@@ -348,23 +348,36 @@ fn modes(
     };
     let basis =
         modal_analysis(&b.model, &b.assembled, request).map_err(|e| attach_file(e, &case))?;
+    let min = case.solver.min_mode_participation;
+    let keep = vbcv::solver::coupled::participating_modes(&b.model, &b.assembled, &basis, min);
+    let mut kept = vec![false; basis.len()];
+    for &s in &keep {
+        kept[s] = true;
+    }
     if json {
-        print_modes_json(&b, &basis)
+        print_modes_json(&b, &basis, &kept)
     } else {
-        print_modes_table(&b, &basis);
+        print_modes_table(&b, &basis, &kept);
+        println!(
+            "a coupled run keeps {} of these {} modes (case.solver.min_mode_participation = {min}); the {} marked \"-\" take part too little and are carried statically by the residual flexibility",
+            keep.len(),
+            basis.len(),
+            basis.len() - keep.len()
+        );
         Ok(())
     }
 }
 
 /// The modes as pretty JSON on stdout.
-fn print_modes_json(b: &PreparedBridge, basis: &ModalBasis) -> anyhow::Result<()> {
+fn print_modes_json(b: &PreparedBridge, basis: &ModalBasis, kept: &[bool]) -> anyhow::Result<()> {
     let modes: Vec<serde_json::Value> = basis
         .modes
         .iter()
-        .map(|m| {
+        .zip(kept)
+        .map(|(m, &kept)| {
             serde_json::json!({
                 "index": m.index, "frequency_hz": m.frequency_hz, "direction": m.direction.name(),
-                "damping_ratio": m.damping_ratio,
+                "damping_ratio": m.damping_ratio, "participating": kept,
                 "effective_mass_kg": {"x": m.effective_mass[0], "y": m.effective_mass[1], "z": m.effective_mass[2]},
             })
         })
@@ -376,18 +389,26 @@ fn print_modes_json(b: &PreparedBridge, basis: &ModalBasis) -> anyhow::Result<()
 }
 
 /// The modes as a table with effective-mass percentages and their sums.
-fn print_modes_table(b: &PreparedBridge, basis: &ModalBasis) {
+fn print_modes_table(b: &PreparedBridge, basis: &ModalBasis, kept: &[bool]) {
     println!(
         "{} — {} DOFs",
         b.model.description,
         b.assembled.dof_map.len()
     );
     println!(
-        "{:>5} {:>11} {:>10} {:<13} {:>7} {:>8} {:>8} {:>8}",
-        "mode", "freq (Hz)", "period (s)", "direction", "ξ (%)", "Mx (%)", "My (%)", "Mz (%)"
+        "{:>5} {:>11} {:>10} {:<13} {:>7} {:>8} {:>8} {:>8} {:>5}",
+        "mode",
+        "freq (Hz)",
+        "period (s)",
+        "direction",
+        "ξ (%)",
+        "Mx (%)",
+        "My (%)",
+        "Mz (%)",
+        "kept"
     );
     let mut cum = [0.0; 3];
-    for m in &basis.modes {
+    for (m, &kept) in basis.modes.iter().zip(kept) {
         let pct: Vec<f64> = (0..3)
             .map(|d| 100.0 * m.effective_mass[d] / basis.total_mass[d].max(1e-300))
             .collect();
@@ -395,7 +416,7 @@ fn print_modes_table(b: &PreparedBridge, basis: &ModalBasis) {
             cum[d] += pct[d];
         }
         println!(
-            "{:>5} {:>11.4} {:>10.4} {:<13} {:>7.2} {:>8.2} {:>8.2} {:>8.2}",
+            "{:>5} {:>11.4} {:>10.4} {:<13} {:>7.2} {:>8.2} {:>8.2} {:>8.2} {:>5}",
             m.index,
             m.frequency_hz,
             1.0 / m.frequency_hz,
@@ -403,7 +424,8 @@ fn print_modes_table(b: &PreparedBridge, basis: &ModalBasis) {
             100.0 * m.damping_ratio,
             pct[0],
             pct[1],
-            pct[2]
+            pct[2],
+            if kept { "yes" } else { "-" }
         );
     }
     println!(

@@ -10,7 +10,9 @@ use crate::loads::{
 use crate::model::vehicle_matrices::{ElasticContact, VehicleMatrices, hertz_stiffness};
 use crate::prepare::PreparedBridge;
 use crate::reduction::modal::{ModalBasis, ModeRequest, modal_analysis};
-use crate::solver::coupled::{BridgeModal, Kinematics, PlacedVehicle, bridge_modal};
+use crate::solver::coupled::{
+    BridgeModal, Kinematics, PlacedVehicle, bridge_modal, participating_modes,
+};
 use crate::solver::newmark::{Newmark, period_elongation};
 
 /// Everything a run needs besides the excitations.
@@ -177,6 +179,19 @@ pub fn structural_setup(
         )
         .in_file(&case.source));
     }
+    // Only the modes that take part in the coupled run (docs/DESIGN.md
+    // §3.3): the others are carried statically by the residual flexibility.
+    let keep = participating_modes(
+        &bridge.model,
+        &bridge.assembled,
+        &basis,
+        s.min_mode_participation,
+    );
+    let basis = if keep.len() < basis.len() {
+        basis.select(&keep)
+    } else {
+        basis
+    };
     let mut modal = bridge_modal(
         &bridge.model,
         &bridge.assembled,

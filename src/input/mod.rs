@@ -708,6 +708,16 @@ pub struct SolverParams {
     /// front wheelset reaches the joint). The fade should end before the
     /// joint zone (a warning says when it does not); 0 = no fade.
     pub start_fade_m: f64,
+    /// The smallest participation share (dimensionless, 0 ≤ x < 1) a mode
+    /// below the cut-off must reach to be retained [0.001]: its share of the
+    /// static flexibility or of the accelerance at an interface DOF (rails,
+    /// mid-span), a bearing's deformation or a chord support, or of the
+    /// effective mass of a ground motion
+    /// (`solver::coupled::participating_modes`). The truss members' local
+    /// modes that nothing excites or reads fall below it and are carried
+    /// statically by the residual flexibility; 0 keeps every mode. The
+    /// probe's doubled cut-off keeps every mode, so it checks this too.
+    pub min_mode_participation: f64,
 }
 
 impl SolverParams {
@@ -738,6 +748,7 @@ impl Default for SolverParams {
             approach_transition_m: 3.0,
             approach_rail_bending_m: None,
             start_fade_m: 2.0,
+            min_mode_participation: 0.001,
         }
     }
 }
@@ -944,6 +955,14 @@ fn validate_solver(s: &SolverParams, file: &Path) -> Result<()> {
             )
             .in_file(file));
         }
+    }
+    if !(s.min_mode_participation >= 0.0 && s.min_mode_participation < 1.0) {
+        return Err(Refusal::new(
+            "case.solver.min_mode_participation",
+            s.min_mode_participation,
+            "must be at least 0 and below 1 (a share; 0 keeps every mode below the cut-off)",
+        )
+        .in_file(file));
     }
     pos("gravity", s.gravity)?;
     pos("max_frequency_hz", s.max_frequency_hz)?;

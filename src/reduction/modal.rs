@@ -95,6 +95,22 @@ impl ModalBasis {
     pub fn omegas(&self) -> Vec<f64> {
         self.modes.iter().map(|m| m.omega).collect()
     }
+
+    /// The basis of the modes `keep` (indices into this one, ascending, so
+    /// the frequencies stay ascending), with the same Rayleigh damping and
+    /// total mass: the Rayleigh coefficients belong to the structure, not to
+    /// the modes a run keeps.
+    pub fn select(&self, keep: &[usize]) -> ModalBasis {
+        debug_assert!(keep.windows(2).all(|w| w[0] < w[1]), "ascending");
+        ModalBasis {
+            modes: keep.iter().map(|&s| self.modes[s].clone()).collect(),
+            shapes: Mat::from_fn(self.shapes.nrows(), keep.len(), |i, j| {
+                self.shapes[(i, keep[j])]
+            }),
+            rayleigh: self.rayleigh,
+            total_mass: self.total_mass,
+        }
+    }
 }
 
 fn to_vbcv(e: EigenError) -> VbcvError {

@@ -930,6 +930,89 @@ fn interface_dofs(model: &FeModel, a: &Assembled) -> (Vec<usize>, Vec<usize>, us
     (interface_eqs, row_of_eq, n_rail_rows)
 }
 
+/// The modes of `basis` that take part in a coupled run, by their
+/// participation (docs/DESIGN.md §3.3, "Participating modes"): mode s is
+/// kept when, at one of the places where the run loads or reads the
+/// bridge, it carries at least `min_share` of
+///
+/// * the static flexibility of the retained modes, (φ_is²/ω_s²) / Σ_t φ_it²/ω_t²,
+///   or of their high-frequency accelerance, φ_is² / Σ_t φ_it²; the places
+///   are the interface DOFs (every rail node's and mid-span node's u_y,
+///   u_z, θ_y, θ_z: the wheels, the wind and the recorded deck response),
+///   every bearing's deformation in each of its six directions, and the
+///   chord supports' u_y, u_z (the recorded deflections);
+/// * or the effective mass Γ_s² / Σ_t Γ_t² of a vertical or lateral ground
+///   motion.
+///
+/// A truss's members have local bending modes (the `act-truss` at 40 Hz:
+/// 47 of its 81 modes lie at 28.0–28.4 Hz, most with under 10⁻⁴ of any of
+/// these shares; 39 are under the default 10⁻³) that no wheel, wind or
+/// earthquake excites and no indicator reads; dropping them leaves their
+/// static part to the residual flexibility. Returns the kept indices, ascending; a
+/// `min_share` of 0 keeps every mode, and a mode of zero frequency is
+/// always kept.
+pub fn participating_modes(
+    model: &FeModel,
+    a: &Assembled,
+    basis: &ModalBasis,
+    min_share: f64,
+) -> Vec<usize> {
+    let k = basis.len();
+    if !(min_share > 0.0) {
+        return (0..k).collect();
+    }
+    let omega = basis.omegas();
+    // The places, as combinations of equations.
+    let (interface_eqs, _, _) = interface_dofs(model, a);
+    let mut places: Vec<Vec<(usize, f64)>> =
+        interface_eqs.iter().map(|&e| vec![(e, 1.0)]).collect();
+    for bl in &model.bearings {
+        let el = &model.elements[bl.element];
+        for d in 0..6 {
+            let c: Vec<(usize, f64)> = [(el.nodes[1], 1.0), (el.nodes[0], -1.0)]
+                .into_iter()
+                .filter_map(|(node, w)| a.dof_map.eq(node, d).map(|e| (e, w)))
+                .collect();
+            places.push(c);
+        }
+    }
+    for &(node, _) in model.chord_supports.iter().flatten() {
+        for d in [1usize, 2] {
+            if let Some(e) = a.dof_map.eq(node, d) {
+                places.push(vec![(e, 1.0)]);
+            }
+        }
+    }
+    let mut share = vec![0.0f64; k];
+    let mut phi = vec![0.0; k];
+    for c in &places {
+        for s in 0..k {
+            phi[s] = c.iter().map(|&(e, w)| w * basis.shapes[(e, s)]).sum();
+        }
+        let flex: f64 = (0..k).map(|s| (phi[s] / omega[s]).powi(2)).sum();
+        let acc: f64 = phi.iter().map(|p| p * p).sum();
+        for s in 0..k {
+            if flex > 0.0 {
+                share[s] = share[s].max((phi[s] / omega[s]).powi(2) / flex);
+            }
+            if acc > 0.0 {
+                share[s] = share[s].max(phi[s] * phi[s] / acc);
+            }
+        }
+    }
+    for gamma in modal_participation(a, basis) {
+        let total: f64 = gamma.iter().map(|g| g * g).sum();
+        if total > 0.0 {
+            for s in 0..k {
+                share[s] = share[s].max(gamma[s] * gamma[s] / total);
+            }
+        }
+    }
+    (0..k)
+        .filter(|&s| !(omega[s] > 0.0) || share[s] >= min_share)
+        .collect()
+}
+
 /// Modal damping 2ξω = α + βω² (Rayleigh), plus the bearing dashpots in
 /// modal coordinates ΦᵀC_bΦ: their diagonal added to it, the rest returned
 /// as the off-diagonal coupling (`None` without dashpots).

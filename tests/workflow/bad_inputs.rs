@@ -533,6 +533,16 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["case.solver.start_fade_m", "-2"],
         ),
         Bad::new(
+            "mode-participation-of-one",
+            FAST_GRID.replace("modes = 4\n", "modes = 4\nmin_mode_participation = 1.0\n"),
+            &["case.solver.min_mode_participation", "1"],
+        ),
+        Bad::new(
+            "negative-mode-participation",
+            FAST_GRID.replace("modes = 4\n", "modes = 4\nmin_mode_participation = -0.01\n"),
+            &["case.solver.min_mode_participation", "-0.01"],
+        ),
+        Bad::new(
             "unknown-limit",
             format!("{FAST_GRID}[limits]\nbridge_lat_acc = 1.0\n"),
             &["bridge_lat_acc"],
