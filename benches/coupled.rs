@@ -43,9 +43,31 @@ fn bench_coupled(c: &mut Criterion) {
             )
         })
     });
+    // The same crossing with every mode below the cut-off (no
+    // participation test, docs/DESIGN.md §3.3): what the participating
+    // modes save.
+    let mut every = case.clone();
+    every.solver.min_mode_participation = 0.0;
+    let setup = setup_run(&every, &bridge, RunOptions::default()).expect("setup");
+    let inputs = RunInputs::draw(&every, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+    eprintln!(
+        "reference crossing, every mode: {} modes",
+        setup.basis.len()
+    );
+    group.bench_function("reference_crossing_every_mode", |b| {
+        b.iter(|| {
+            black_box(
+                execute(&every, &bridge, &setup, &inputs, false)
+                    .expect("runs")
+                    .envelope
+                    .bridge_vert_acc_mps2,
+            )
+        })
+    });
     // Cost per step against the number of modes (fixed small dt so that
-    // every count is admissible).
+    // every count is admissible; every mode kept, so the count is exact).
     case.solver.dt = 2.0e-4;
+    case.solver.min_mode_participation = 0.0;
     case.solver.duration = Some(0.4);
     for modes in [50usize, 100, 200] {
         case.solver.modes = Some(modes);
