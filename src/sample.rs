@@ -60,6 +60,7 @@ use crate::input::{
     SeismicOnset, VehicleModel,
 };
 use crate::model::vehicle::ContainerVehicleParams;
+use crate::solver::coupled::PRESCRIBED_DIFFERENCE_STEP_M;
 
 /// Largest spacing of the deck wind points of [`ExcitationGeometry::from_case`], m.
 pub const WIND_POINT_SPACING: f64 = 2.7;
@@ -276,7 +277,9 @@ pub struct ExcitationSample {
     /// The sample's identity.
     pub key: SampleKey,
     /// Rail profiles per line (index = line − 1), in metres, over
-    /// [`ExcitationGeometry::x_range`]: the random profile of `[case.track]`
+    /// [`ExcitationGeometry::x_range`] widened on each side by
+    /// [`PRESCRIBED_DIFFERENCE_STEP_M`] and two samples (the stepper's
+    /// differences and interpolation reach that far): the random profile of `[case.track]`
     /// (zeros for `irregularity = "none"`) plus `profile_csv` when given;
     /// zeros (a smooth track) without `[case.track]`.
     pub rails: Vec<RailProfiles>,
@@ -485,7 +488,17 @@ fn draw_rails(
     geometry: &ExcitationGeometry,
     key: &SampleKey,
 ) -> Result<Vec<RailProfiles>, VbcvError> {
-    let (x0, x1) = geometry.x_range;
+    // The stepper differences r over x ± h and interpolates it over four
+    // samples, so the profiles reach h and two samples beyond every wheel
+    // position: a profile that ended at the front wheels' last position
+    // gave the last step a kink (r clamped beyond the end, a spurious
+    // r̈ = v² r′ / h), a wheel-load kick of 0.5 P₀ at 20 m/s.
+    let dx = case
+        .track
+        .as_ref()
+        .map_or(IrregularityParams::default().dx, |t| t.dx);
+    let margin = PRESCRIBED_DIFFERENCE_STEP_M + 2.0 * dx;
+    let (x0, x1) = (geometry.x_range.0 - margin, geometry.x_range.1 + margin);
     let Some(track) = &case.track else {
         let zeros = sample_analytic_profiles(&[], x0, x1, IrregularityParams::default().dx)
             .map_err(|e| track_error(case, e))?;

@@ -1946,6 +1946,14 @@ fn wheelset_rows(
     !(il.is_off_bridge() && ir.is_off_bridge())
 }
 
+/// The step (m) of the central differences that give the prescribed
+/// relative displacements' rates, ṙ = v (r(x + h) − r(x − h)) / 2h and
+/// r̈ = v² (r(x + h) − 2r(x) + r(x − h)) / h² (Eq. 3): a rail profile must
+/// extend this far (and its interpolation's two samples) beyond every
+/// wheel position of a run (they are drawn so in `src/sample.rs`), or the
+/// last step's r̈ reads the profile's clamped end.
+pub const PRESCRIBED_DIFFERENCE_STEP_M: f64 = 0.1;
+
 /// The prescribed relative displacements of one wheelset's coordinates
 /// (as in [`wheelset_rows`], without the interpolation).
 #[allow(clippy::too_many_arguments)]
@@ -2649,7 +2657,7 @@ impl CoupledStepper {
         self.veh_x.clear();
         self.blocks.clear();
         self.in_block.fill(false);
-        const H: f64 = 0.1;
+        const H: f64 = PRESCRIBED_DIFFERENCE_STEP_M;
         let mut base = 0;
         for veh in p.vehicles.iter() {
             let mm = &veh.matrices;

@@ -173,13 +173,15 @@ fn same_key_is_bit_identical_and_another_sample_differs() {
     // The two lines are independent, too.
     assert_ne!(ra[0], ra[4]);
 
-    // Shapes: 2 lines of 4 profiles over −10…48 m at 0.05 m (1161 samples);
-    // 8 hunting draws in their ranges; 612 s of wind at 0.05 s (12241).
+    // Shapes: 2 lines of 4 profiles over the wheels' −10…48 m and 0.2 m
+    // beyond each end (the stepper's ±0.1 m differences and two samples)
+    // at 0.05 m (1169 samples); 8 hunting draws in their ranges; 612 s of
+    // wind at 0.05 s (12241).
     assert_eq!(a.rails.len(), 2);
     for r in &a.rails {
-        assert_eq!(r.len(), 1161);
-        assert_eq!(r.x0, -10.0);
-        assert!((r.x_end() - 48.0).abs() < 1e-9);
+        assert_eq!(r.len(), 1169);
+        assert!((r.x0 + 10.2).abs() < 1e-9);
+        assert!((r.x_end() - 48.2).abs() < 1e-9);
     }
     assert_eq!(a.hunting.len(), 8);
     for (h, w) in a.hunting.iter().zip(&g.wheelsets) {
@@ -344,10 +346,10 @@ fn report_files_exist_and_read_back() {
             "line2_right_lateral_mm",
         ]
     );
-    assert_eq!(t.rows(), 1161);
+    assert_eq!(t.rows(), 1169);
     let x = t.f64_column("x_m").expect("x");
-    assert_eq!(x[0], -10.0);
-    assert!((x[1160] - 48.0).abs() < 1e-9);
+    assert!((x[0] + 10.2).abs() < 1e-9);
+    assert!((x[1168] - 48.2).abs() < 1e-9);
     let lv2 = t.f64_column("line2_left_lateral_mm").expect("col");
     for j in [0, 500, 1160] {
         assert_eq!(lv2[j], s.rails[1].profiles[2][j] * 1e3);

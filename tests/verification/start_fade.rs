@@ -164,3 +164,50 @@ fn with_the_fade_the_wheel_load_reduction_converges_at_the_sweeps_steps() {
         "without the fade the 2 ms error is {sharp:.2e}"
     );
 }
+
+/// The largest second difference of a wheel load over consecutive steps,
+/// |P(n+1) − 2P(n) + P(n−1)| / P₀, over the wheels and the steps whose
+/// time lies in [t0, t1].
+fn kick(h: &[StepOutput], p0: &[f64], (t0, t1): (f64, f64)) -> f64 {
+    let mut worst = 0.0f64;
+    for (i, p0) in p0.iter().enumerate() {
+        for n in 1..h.len() - 1 {
+            if h[n].t < t0 || h[n].t > t1 {
+                continue;
+            }
+            for side in [1, 2] {
+                let p = |s: &StepOutput| {
+                    if side == 1 {
+                        s.contact[i].1
+                    } else {
+                        s.contact[i].2
+                    }
+                };
+                let d2 = p(&h[n + 1]) - 2.0 * p(&h[n]) + p(&h[n - 1]);
+                worst = worst.max(d2.abs() / p0);
+            }
+        }
+    }
+    worst
+}
+
+/// A consistent end: the run lasts until the last wheel leaves the deck,
+/// when the front wheels are furthest ahead, and the prescribed inputs'
+/// rates are central differences over ±0.1 m, so the rail profiles must
+/// reach beyond the wheels' last positions (`crate::sample`). When they
+/// ended there, the last steps read the profile's clamped end: a spurious
+/// r̈ = v² r′ / h and a wheel-load kick, a second difference of 0.143 P₀
+/// in the last steps (measured with the margin removed; the front
+/// wheelsets, off the deck, so no indicator judged it). Measured now:
+/// 1.95e-3 P₀ in the last 0.02 s against 2.55e-3 P₀ over 1–2 s (the
+/// track's own content); asserted below 1e-2 P₀.
+#[test]
+fn the_run_ends_on_the_rail_profile() {
+    let (h, _, p0) = run(1e-3, None, 0.0);
+    let t_end = h.last().expect("steps").t;
+    let end = kick(&h, &p0, (t_end - 0.02, t_end));
+    let steady = kick(&h, &p0, (1.0, 2.0));
+    println!("wheel-load second difference / P0: last 0.02 s {end:.2e}, 1–2 s {steady:.2e}");
+    assert!(end < 1e-2, "{end}");
+    assert!(steady < 1e-2, "{steady}");
+}
