@@ -25,3 +25,45 @@ pub fn smooth_history(toml: &str, residual: bool) -> Vec<StepOutput> {
     assert_eq!(status, RunStatus::Ok);
     rec.steps
 }
+
+/// The `paper_wind` vehicles at 20 m/s: two container vehicles from
+/// −10 m, one per line, on the act-truss (`support`: `rigid` or `lrb`, the
+/// equivalent-linear LRB) with track irregularity and hunting, turbulent
+/// wind of mean speed `wind` (m/s; 0: none), the elastic contact and modes
+/// to 40 Hz, seed 1404; `solver` is added to `[case.solver]` (it must set
+/// `dt`).
+pub fn paper_wind_pair(support: &str, wind: f64, solver: &str) -> String {
+    let wind = if wind > 0.0 {
+        format!("[case.wind]\n        mean_speed = {wind}")
+    } else {
+        String::new()
+    };
+    format!(
+        r#"
+        [case]
+        name = "paper-wind-pair"
+        seed = 1404
+        [case.bridge]
+        model = "act-truss"
+        support = "{support}"
+        lrb = {{ model = "equivalent-linear" }}
+        [[case.vehicles]]
+        model = "container-vehicle"
+        speed = 20.0
+        entry_position = -10.0
+        line = 1
+        [[case.vehicles]]
+        model = "container-vehicle"
+        speed = 20.0
+        entry_position = -10.0
+        line = 2
+        [case.track]
+        irregularity = "china-60kg-seamless"
+        {wind}
+        [case.solver]
+        max_frequency_hz = 40.0
+        contact = "elastic"
+        {solver}
+        "#
+    )
+}

@@ -16,40 +16,12 @@ use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
 use vbcv::safety::INDICATORS;
 use vbcv::solver::coupled::{RunStatus, participating_modes};
 
-/// Two container vehicles at 20 m/s on the act-truss (`support`), with
-/// track irregularity, hunting, wind of mean speed 40 m/s and the elastic
-/// contact, modes to 40 Hz; `solver` is added to `[case.solver]`.
+use crate::support::cases::paper_wind_pair;
+
+/// The `paper_wind` vehicles on the act-truss (`paper_wind_pair`) in wind
+/// of 40 m/s at dt = 1 ms; `solver` is added to `[case.solver]`.
 fn case(support: &str, solver: &str) -> String {
-    format!(
-        r#"
-        [case]
-        name = "participation"
-        seed = 1404
-        [case.bridge]
-        model = "act-truss"
-        support = "{support}"
-        lrb = {{ model = "equivalent-linear" }}
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 20.0
-        entry_position = -10.0
-        line = 1
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 20.0
-        entry_position = -10.0
-        line = 2
-        [case.track]
-        irregularity = "china-60kg-seamless"
-        [case.wind]
-        mean_speed = 40.0
-        [case.solver]
-        dt = 0.001
-        max_frequency_hz = 40.0
-        contact = "elastic"
-        {solver}
-        "#
-    )
+    paper_wind_pair(support, 40.0, &format!("dt = 0.001\n{solver}"))
 }
 
 /// The run's envelope values (every indicator) and its number of modes.

@@ -12,46 +12,13 @@ use vbcv::prepare::prepare_bridge;
 use vbcv::run::{RunInputs, RunOptions, execute, setup_run};
 use vbcv::solver::coupled::{RunStatus, StepOutput};
 
-/// The `paper_wind` vehicles (two container vehicles at 20 m/s from
-/// −10 m) on the LRB act-truss with track irregularity and hunting, the
-/// elastic contact and modes to 40 Hz, and turbulent wind of mean speed
-/// `wind` (m/s; 0: none).
+use crate::support::cases::paper_wind_pair;
+
+/// The `paper_wind` vehicles on the LRB act-truss (`paper_wind_pair`)
+/// with the fade `fade` (m; None: the default) and wind `wind` (m/s).
 fn case(dt: f64, fade: Option<f64>, wind: f64) -> String {
     let fade = fade.map_or(String::new(), |f| format!("start_fade_m = {f}"));
-    let wind = if wind > 0.0 {
-        format!("[case.wind]\n        mean_speed = {wind}")
-    } else {
-        String::new()
-    };
-    format!(
-        r#"
-        [case]
-        name = "start"
-        seed = 1404
-        [case.bridge]
-        model = "act-truss"
-        support = "lrb"
-        lrb = {{ model = "equivalent-linear" }}
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 20.0
-        entry_position = -10.0
-        line = 1
-        [[case.vehicles]]
-        model = "container-vehicle"
-        speed = 20.0
-        entry_position = -10.0
-        line = 2
-        [case.track]
-        irregularity = "china-60kg-seamless"
-        {wind}
-        [case.solver]
-        dt = {dt}
-        max_frequency_hz = 40.0
-        contact = "elastic"
-        {fade}
-        "#
-    )
+    paper_wind_pair("lrb", wind, &format!("dt = {dt}\n{fade}"))
 }
 
 /// The run's histories and its judged wheel-load reduction ΔP/P.
@@ -198,7 +165,8 @@ fn kick(h: &[StepOutput], p0: &[f64], (t0, t1): (f64, f64)) -> f64 {
 /// ended there, the last steps read the profile's clamped end: a spurious
 /// r̈ = v² r′ / h and a wheel-load kick, a second difference of 0.143 P₀
 /// in the last steps (measured with the margin removed; the front
-/// wheelsets, off the deck, so no indicator judged it). Measured now:
+/// wheelsets, off the deck, but the car bodies felt it: 0.45 % on the
+/// car-body lateral acceleration of some `paper_wind` samples). Measured now:
 /// 1.95e-3 P₀ in the last 0.02 s against 2.55e-3 P₀ over 1–2 s (the
 /// track's own content); asserted below 1e-2 P₀.
 #[test]
