@@ -25,45 +25,23 @@ fn bench_coupled(c: &mut Criterion) {
     // the median of ten is at their mercy.
     group.sample_size(30);
     group.measurement_time(Duration::from_secs(15));
-    let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
-    let inputs = RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+    let setup = bench_run(&mut group, "reference_crossing", &case, &bridge);
     eprintln!(
         "reference crossing: {} steps, {:.3} s simulated, {} modes",
         setup.steps,
         setup.duration,
         setup.basis.len()
     );
-    group.bench_function("reference_crossing", |b| {
-        b.iter(|| {
-            black_box(
-                execute(&case, &bridge, &setup, &inputs, false)
-                    .expect("runs")
-                    .envelope
-                    .bridge_vert_acc_mps2,
-            )
-        })
-    });
     // The same crossing with every mode below the cut-off (no
     // participation test, docs/DESIGN.md §3.3): what the participating
     // modes save.
     let mut every = case.clone();
     every.solver.min_mode_participation = 0.0;
-    let setup = setup_run(&every, &bridge, RunOptions::default()).expect("setup");
-    let inputs = RunInputs::draw(&every, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+    let setup = bench_run(&mut group, "reference_crossing_every_mode", &every, &bridge);
     eprintln!(
         "reference crossing, every mode: {} modes",
         setup.basis.len()
     );
-    group.bench_function("reference_crossing_every_mode", |b| {
-        b.iter(|| {
-            black_box(
-                execute(&every, &bridge, &setup, &inputs, false)
-                    .expect("runs")
-                    .envelope
-                    .bridge_vert_acc_mps2,
-            )
-        })
-    });
     // Cost per step against the number of modes (fixed small dt so that
     // every count is admissible; every mode kept, so the count is exact).
     case.solver.dt = 2.0e-4;
@@ -71,9 +49,8 @@ fn bench_coupled(c: &mut Criterion) {
     case.solver.duration = Some(0.4);
     for modes in [50usize, 100, 200] {
         case.solver.modes = Some(modes);
-        let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
-        let inputs =
-            RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+        let name = format!("steps_2000_modes_{modes}");
+        let setup = bench_run(&mut group, &name, &case, &bridge);
         eprintln!(
             "{modes} modes: highest {:.1} Hz, {} steps",
             setup
@@ -84,19 +61,32 @@ fn bench_coupled(c: &mut Criterion) {
                 .unwrap_or(0.0),
             setup.steps
         );
-        group.bench_function(format!("steps_2000_modes_{modes}"), |b| {
-            b.iter(|| {
-                black_box(
-                    execute(&case, &bridge, &setup, &inputs, false)
-                        .expect("runs")
-                        .envelope
-                        .bridge_vert_acc_mps2,
-                )
-            })
-        });
     }
     group.finish();
     bench_contact(c);
+}
+
+/// Benchmark `name`: one run of `case` (sample 0 of seed 1, drawn once)
+/// per iteration; returns its setup for the caller to describe.
+fn bench_run(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    case: &vbcv::input::Case,
+    bridge: &vbcv::prepare::PreparedBridge,
+) -> vbcv::run::RunSetup {
+    let setup = setup_run(case, bridge, RunOptions::default()).expect("setup");
+    let inputs = RunInputs::draw(case, bridge, &setup, SampleKey::single(1, 0)).expect("inputs");
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            black_box(
+                execute(case, bridge, &setup, &inputs, false)
+                    .expect("runs")
+                    .envelope
+                    .bridge_vert_acc_mps2,
+            )
+        })
+    });
+    setup
 }
 
 /// Kinematic against elastic contact, the same crossing and draws: 2000

@@ -84,6 +84,16 @@ pub struct InterfaceView<'a> {
     pub phi_gen: &'a [f64],
 }
 
+/// A bearing link's deformation in direction `d` (0…5) as a combination
+/// of equations: its second node's DOF minus its first's (a fixed end has
+/// no equation and drops out).
+pub fn deformation_combination(a: &Assembled, nodes: [usize; 2], d: usize) -> Vec<(usize, f64)> {
+    [(nodes[1], 1.0), (nodes[0], -1.0)]
+        .into_iter()
+        .filter_map(|(node, w)| a.dof_map.eq(node, d).map(|e| (e, w)))
+        .collect()
+}
+
 impl SupportModal {
     /// Build the support data; None when the model has neither bearings nor
     /// moving chord supports. `solver` (the factorised K) gives the
@@ -109,14 +119,7 @@ impl SupportModal {
             };
             dashpot.extend([damping[0], damping[2]]);
             for d in [0usize, 2] {
-                let mut c = Vec::new();
-                if let Some(e) = a.dof_map.eq(el.nodes[1], d) {
-                    c.push((e, 1.0));
-                }
-                if let Some(e) = a.dof_map.eq(el.nodes[0], d) {
-                    c.push((e, -1.0));
-                }
-                obs.push(c);
+                obs.push(deformation_combination(a, el.nodes, d));
             }
             laws.push((bl.params.model == LrbModel::Bilinear).then(|| bl.params.law()));
         }

@@ -969,11 +969,7 @@ pub fn participating_modes(
     for bl in &model.bearings {
         let el = &model.elements[bl.element];
         for d in 0..6 {
-            let c: Vec<(usize, f64)> = [(el.nodes[1], 1.0), (el.nodes[0], -1.0)]
-                .into_iter()
-                .filter_map(|(node, w)| a.dof_map.eq(node, d).map(|e| (e, w)))
-                .collect();
-            places.push(c);
+            places.push(super::bearings::deformation_combination(a, el.nodes, d));
         }
     }
     for &(node, _) in model.chord_supports.iter().flatten() {
