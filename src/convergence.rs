@@ -376,7 +376,9 @@ fn demand(case: &Case) -> (f64, f64, f64) {
 /// distinct discretisation (bridge, modal cut-off, dt, contact), its most
 /// demanding cell ([`demand`]; the first in grid order among equals).
 /// Cells differing only in speed, wind, PGA or running share a probe, so
-/// the nightly grid probes 2 cells (rigid, LRB), not 32.
+/// the nightly grid probes 2 cells (rigid, LRB), not 32; with
+/// `step_travel_m` the step follows the speed, so each distinct step is a
+/// group of its own, probed at its fastest cell.
 pub fn probe_cells(cases: &[&Case]) -> Vec<usize> {
     let mut best: std::collections::BTreeMap<String, usize> = Default::default();
     for (i, case) in cases.iter().enumerate() {

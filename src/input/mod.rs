@@ -655,8 +655,18 @@ impl Default for ElasticContactParams {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverParams {
-    /// Time step (s) [0.001].
+    /// Time step (s) [0.001]; with `step_travel_m`, the largest step.
     pub dt: f64,
+    /// The largest distance (m) the fastest vehicle travels in one step
+    /// [none: the step is `dt` at every speed]. Given, a case's step is
+    /// the smaller of `dt` and this over the vehicles' highest speed
+    /// (their speed at entry), resolved when the case is validated, so
+    /// that each sweep cell's step follows its own speed. Why: the track
+    /// irregularity and the hunting excite the wheels at the speed over
+    /// their wavelengths, so a fixed travel per step resolves them alike
+    /// at every speed, while `dt` stays the bound that the bridge's modes,
+    /// the contact springs and the wind need (docs/DESIGN.md §7.1).
+    pub step_travel_m: Option<f64>,
     /// Duration (s); default: until the last vehicle has left the bridge.
     pub duration: Option<f64>,
     /// Number of bridge modes retained; overrides `max_frequency_hz`.
@@ -721,6 +731,18 @@ pub struct SolverParams {
 }
 
 impl SolverParams {
+    /// The step (s) for these vehicles: `dt`, or with `step_travel_m` the
+    /// smaller of `dt` and the travel over the highest entry speed (a
+    /// parked vehicle, or none, leaves `dt`). Idempotent: a case's `dt`
+    /// is already its step.
+    pub fn step_for(&self, vehicles: &[VehicleSpec]) -> f64 {
+        let speed = vehicles.iter().map(|v| v.speed).fold(0.0, f64::max);
+        match self.step_travel_m {
+            Some(x) if speed > 0.0 => self.dt.min(x / speed),
+            _ => self.dt,
+        }
+    }
+
     /// The rail's bending length over the joint (m): the given value, or
     /// the bridge model's default (see `approach_rail_bending_m`).
     pub fn rail_bending_m(&self, bridge: &BridgeSpec) -> f64 {
@@ -735,6 +757,7 @@ impl Default for SolverParams {
     fn default() -> Self {
         Self {
             dt: 0.001,
+            step_travel_m: None,
             duration: None,
             modes: None,
             max_frequency_hz: 40.0,
@@ -858,6 +881,8 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
         .map(|(i, t)| vehicle_from_table(t, i, file))
         .collect::<Result<Vec<_>>>()?;
     validate_vehicles(&vehicles, lines, file)?;
+    let mut solver = raw.solver;
+    solver.dt = solver.step_for(&vehicles);
     let point_loads = validate_point_loads(&raw.point_loads, lines, file)?;
     let name = raw.name.clone().unwrap_or_else(|| {
         file.file_stem()
@@ -877,7 +902,7 @@ pub fn validate_case(raw: RawCase, file: &Path) -> Result<Case> {
         bridge: raw.bridge,
         vehicles,
         point_loads,
-        solver: raw.solver,
+        solver,
         seed: raw.seed,
         track,
         hunting: raw.hunting,
@@ -901,6 +926,9 @@ fn validate_solver(s: &SolverParams, file: &Path) -> Result<()> {
         }
     };
     pos("dt", s.dt)?;
+    if let Some(x) = s.step_travel_m {
+        pos("step_travel_m", x)?;
+    }
     let e = &s.elastic;
     for (k, v) in [
         ("hertz_stiffness", e.hertz_stiffness),

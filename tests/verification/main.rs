@@ -25,5 +25,6 @@ mod participating_modes;
 mod reliability_stats;
 mod similitude;
 mod start_fade;
+mod step_travel;
 mod track_shapes;
 mod vehicle_wind;

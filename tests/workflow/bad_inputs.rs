@@ -533,6 +533,16 @@ fn bad_grids_are_refused_before_anything_runs() {
             &["case.solver.start_fade_m", "-2"],
         ),
         Bad::new(
+            "zero-step-travel",
+            FAST_GRID.replace("modes = 4\n", "modes = 4\nstep_travel_m = 0.0\n"),
+            &["case.solver.step_travel_m", "0"],
+        ),
+        Bad::new(
+            "negative-step-travel",
+            FAST_GRID.replace("modes = 4\n", "modes = 4\nstep_travel_m = -0.02\n"),
+            &["case.solver.step_travel_m", "-0.02"],
+        ),
+        Bad::new(
             "mode-participation-of-one",
             FAST_GRID.replace("modes = 4\n", "modes = 4\nmin_mode_participation = 1.0\n"),
             &["case.solver.min_mode_participation", "1"],

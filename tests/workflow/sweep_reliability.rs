@@ -395,3 +395,34 @@ fn the_probe_takes_convergence_samples_and_converge_can_probe_every_cell() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--samples"));
 }
+
+/// `step_travel_m` gives each speed of a grid its own step (the smaller of
+/// `dt` and the travel over the speed), and each distinct step its own
+/// probe, taken at the fastest cell that runs at it.
+#[test]
+fn a_step_travel_gives_each_speed_its_step_and_each_step_its_probe() {
+    let d = scratch("sweep", "step-travel");
+    let text = GRID
+        .replace("speed = [4.0, 10.0]", "speed = [4.0, 8.0, 10.0, 20.0]")
+        .replace("dt = 0.002\n", "dt = 0.002\nstep_travel_m = 0.02\n");
+    let plan = plan_sweep(&grid_file(&d, &text)).expect("plan");
+    let steps: Vec<(f64, f64)> = plan
+        .cells
+        .iter()
+        .map(|c| (c.case.vehicles[0].speed, c.case.solver.dt))
+        .collect();
+    for &(speed, dt) in &steps {
+        let expected = if speed <= 10.0 { 0.002 } else { 0.001 };
+        assert_eq!(dt, expected, "{speed} m/s");
+    }
+    let cases: Vec<_> = plan.cells.iter().map(|c| &c.case).collect();
+    let probed: Vec<(f64, f64)> = vbcv::convergence::probe_cells(&cases)
+        .into_iter()
+        .map(|i| steps[i])
+        .collect();
+    // Two steps × two supports: 10 m/s (the fastest at 2 ms) and 20 m/s.
+    assert_eq!(
+        probed,
+        vec![(10.0, 0.002), (10.0, 0.002), (20.0, 0.001), (20.0, 0.001)]
+    );
+}
