@@ -180,5 +180,58 @@ fn bench_lrb(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_coupled, bench_lrb);
+/// Eight samples of a `paper_wind` cell (20 m/s, Ū = 40 m/s, rigid,
+/// 2 s at 1 ms), each run alone against the eight in lockstep (sharing
+/// each step's position-only work; the same results bit for bit).
+fn bench_lockstep(c: &mut Criterion) {
+    use vbcv::run::execute_lockstep;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/paper_wind.toml");
+    let plan = vbcv::sweep::plan_sweep(&path).expect("paper_wind grid");
+    let cell = plan
+        .cells
+        .iter()
+        .find(|c| {
+            c.case.vehicles[0].speed == 20.0
+                && c.case.wind.as_ref().is_some_and(|w| w.mean_speed == 40.0)
+                && c.describe().contains("rigid")
+        })
+        .expect("the cell");
+    let mut case = cell.case.clone();
+    case.solver.duration = Some(2.0);
+    let bridge = prepare_bridge(&case.bridge).expect("bridge");
+    let setup = setup_run(&case, &bridge, RunOptions::default()).expect("setup");
+    let inputs: Vec<RunInputs> = (0..8)
+        .map(|s| {
+            RunInputs::draw(&case, &bridge, &setup, SampleKey::single(1404, s)).expect("inputs")
+        })
+        .collect();
+    let mut group = c.benchmark_group("lockstep");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(20));
+    group.bench_function("samples_8_alone", |b| {
+        b.iter(|| {
+            inputs
+                .iter()
+                .map(|i| {
+                    execute(&case, &bridge, &setup, i, false)
+                        .expect("runs")
+                        .envelope
+                        .bridge_vert_acc_mps2
+                })
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("samples_8_lockstep", |b| {
+        b.iter(|| {
+            execute_lockstep(&case, &bridge, &setup, &inputs)
+                .expect("runs")
+                .iter()
+                .map(|r| r.envelope.bridge_vert_acc_mps2)
+                .sum::<f64>()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_coupled, bench_lrb, bench_lockstep);
 criterion_main!(benches);

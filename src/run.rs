@@ -545,24 +545,8 @@ pub fn execute(
     keep_history: bool,
 ) -> Result<RunResult> {
     use crate::solver::coupled::Recorder;
-    let limits = crate::safety::Limits::resolve_with_bearings(
-        bridge.model.span,
-        bearing_capacity(case),
-        &case.limits,
-    )
-    .map_err(|r| r.in_file(&case.source))?;
-    let mut env_rec = crate::response::EnvelopeRecorder {
-        static_wheel_loads: setup
-            .vehicles
-            .iter()
-            .flat_map(|v| v.matrices.wheelsets.iter().map(|w| w.static_load / 2.0))
-            .collect(),
-        wheel_rail_limits: (
-            limits.wheel_rail_vert_rel_disp_m,
-            limits.wheel_rail_lat_rel_disp_m,
-        ),
-        ..Default::default()
-    };
+    let limits = run_limits(case, bridge)?;
+    let mut env_rec = envelope_recorder(setup, &limits);
     let mut hist = crate::response::HistoryRecorder::default();
     let start = std::time::Instant::now();
     let status = {
@@ -590,6 +574,93 @@ pub fn execute(
         history: hist.steps,
         wall_time_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// [`execute`] for several samples of one case at once, without histories:
+/// run in lockstep, so that they share each step's position-only work
+/// (`CoupledStepper::run_lockstep`; docs/DESIGN.md §5). Each result is
+/// bit-identical to its sample's own [`execute`]; the wall time is the
+/// group's, shared equally.
+pub fn execute_lockstep(
+    case: &Case,
+    bridge: &PreparedBridge,
+    setup: &RunSetup,
+    inputs: &[RunInputs],
+) -> Result<Vec<RunResult>> {
+    use crate::solver::coupled::{CoupledProblem, CoupledStepper, Recorder};
+    let limits = run_limits(case, bridge)?;
+    let problems: Vec<CoupledProblem<'_>> = inputs
+        .iter()
+        .map(|i| CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: &setup.modal,
+            vehicles: &setup.vehicles,
+            newmark: setup.newmark,
+            steps: setup.steps,
+            approach: setup.approach,
+            initial_modal_state: i.initial_modal_state.as_ref(),
+        })
+        .collect();
+    let mut recorders: Vec<_> = inputs
+        .iter()
+        .map(|_| envelope_recorder(setup, &limits))
+        .collect();
+    let start = std::time::Instant::now();
+    let statuses = {
+        let mut steppers: Vec<CoupledStepper> = problems.iter().map(CoupledStepper::new).collect();
+        let io: Vec<(
+            &dyn crate::solver::coupled::TrackInput,
+            &dyn crate::solver::coupled::EnvironmentInput,
+        )> = inputs.iter().map(|i| (i as _, i as _)).collect();
+        let mut recs: Vec<&mut dyn Recorder> = recorders
+            .iter_mut()
+            .map(|r| r as &mut dyn Recorder)
+            .collect();
+        CoupledStepper::run_lockstep(&mut steppers, &problems, &io, &mut recs)
+    };
+    let wall = start.elapsed().as_secs_f64() / inputs.len().max(1) as f64;
+    Ok(statuses
+        .into_iter()
+        .zip(recorders)
+        .map(|(status, r)| RunResult {
+            status,
+            worst_simultaneous: r.worst_simultaneous,
+            envelope: r.envelope,
+            limits,
+            history: Vec::new(),
+            wall_time_s: wall,
+        })
+        .collect())
+}
+
+/// The limits a case's run is judged by.
+fn run_limits(case: &Case, bridge: &PreparedBridge) -> Result<crate::safety::Limits> {
+    crate::safety::Limits::resolve_with_bearings(
+        bridge.model.span,
+        bearing_capacity(case),
+        &case.limits,
+    )
+    .map_err(|r| r.in_file(&case.source))
+}
+
+/// An empty envelope recorder for a run of `setup` judged by `limits`.
+fn envelope_recorder(
+    setup: &RunSetup,
+    limits: &crate::safety::Limits,
+) -> crate::response::EnvelopeRecorder {
+    crate::response::EnvelopeRecorder {
+        static_wheel_loads: setup
+            .vehicles
+            .iter()
+            .flat_map(|v| v.matrices.wheelsets.iter().map(|w| w.static_load / 2.0))
+            .collect(),
+        wheel_rail_limits: (
+            limits.wheel_rail_vert_rel_disp_m,
+            limits.wheel_rail_lat_rel_disp_m,
+        ),
+        ..Default::default()
+    }
 }
 
 /// The LRB displacement capacity t_r·γ_a of a case's bearings (m), the

@@ -1044,27 +1044,77 @@ fn rows_to_table(plan: &SweepPlan, rows: &[Row]) -> Result<Table> {
     Ok(t)
 }
 
-/// Run one sample of a cell; failures become a row with their status.
-fn run_sample(
+/// How many samples of a cell run in lockstep, sharing each step's
+/// position-only work (`run::execute_lockstep`). Larger groups share more
+/// but hold more states in the cache at once; results do not depend on it.
+pub const LOCKSTEP_SAMPLES: usize = 20;
+
+/// Run samples of a cell, in lockstep; failures become rows with their
+/// status. Each row is the one its sample would give alone.
+fn run_samples(
     cell: &Cell,
     structure: &Structure,
     wind: &crate::excitation::wind::WindSpectrumCache,
     seed: u64,
-    sample: u64,
-) -> Row {
-    let key = SampleKey {
+    samples: &[u64],
+) -> Vec<Row> {
+    let (bridge, basis, modal) = structure;
+    let key = |sample: u64| SampleKey {
         base_seed: seed,
         cell: cell.index,
         sample,
     };
-    let (bridge, basis, modal) = structure;
+    let setup = match setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone()) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = e.to_string();
+            return samples
+                .iter()
+                .map(|&s| sample_row(cell, &key(s), Err(e.clone())))
+                .collect();
+        }
+    };
+    // Each sample's inputs, or the error that stops it.
+    let mut ready = Vec::with_capacity(samples.len());
+    let drawn: Vec<Option<String>> = samples
+        .iter()
+        .map(
+            |&s| match RunInputs::draw_cached(&cell.case, bridge, &setup, key(s), wind) {
+                Ok(i) => {
+                    ready.push(i);
+                    None
+                }
+                Err(e) => Some(e.to_string()),
+            },
+        )
+        .collect();
+    let mut ran = match crate::run::execute_lockstep(&cell.case, bridge, &setup, &ready) {
+        Ok(r) => r.into_iter().map(Ok).collect::<Vec<_>>(),
+        Err(e) => vec![Err(e.to_string()); ready.len()],
+    }
+    .into_iter();
+    samples
+        .iter()
+        .zip(drawn)
+        .map(|(&s, d)| {
+            let result = match d {
+                None => ran.next().expect("a result per drawn sample"),
+                Some(e) => Err(e),
+            };
+            sample_row(cell, &key(s), result)
+        })
+        .collect()
+}
+
+/// The row of one sample's run (or of the error that stopped it).
+fn sample_row(
+    cell: &Cell,
+    key: &SampleKey,
+    result: std::result::Result<crate::run::RunResult, String>,
+) -> Row {
     let nan = [f64::NAN; N_INDICATORS];
-    let record = crate::sample::record_label(&cell.case, &key);
-    let result = (|| -> Result<crate::run::RunResult> {
-        let setup = setup_run_shared(&cell.case, bridge, basis.clone(), modal.clone())?;
-        let inputs = RunInputs::draw_cached(&cell.case, bridge, &setup, key, wind)?;
-        execute(&cell.case, bridge, &setup, &inputs, false)
-    })();
+    let record = crate::sample::record_label(&cell.case, key);
+    let sample = key.sample;
     match result {
         Ok(r) => match &r.status {
             RunStatus::Ok => Row {
@@ -1086,12 +1136,12 @@ fn run_sample(
                 extra: [f64::NAN; EXTRA_COLUMNS.len()],
             },
         },
-        Err(e) => Row {
+        Err(reason) => Row {
             cell: cell.index,
             sample,
             record,
             status: "error".into(),
-            reason: e.to_string(),
+            reason,
             values: nan,
             extra: [f64::NAN; EXTRA_COLUMNS.len()],
         },
@@ -1828,14 +1878,23 @@ pub fn run_prepared(
                     bar.inc(len as u64);
                     return Ok(());
                 }
-                let rows: Vec<Row> = (lo..hi)
+                // The batch's items by cell, in lockstep groups of at most
+                // LOCKSTEP_SAMPLES (rows in item order, whatever the groups).
+                let mut groups: Vec<(usize, Vec<u64>)> = Vec::new();
+                for k in lo..hi {
+                    let (c, s) = item(k);
+                    match groups.last_mut() {
+                        Some((gc, ss)) if *gc == c && ss.len() < LOCKSTEP_SAMPLES => ss.push(s),
+                        _ => groups.push((c, vec![s])),
+                    }
+                }
+                let rows: Vec<Row> = groups
                     .into_par_iter()
-                    .map(|k| {
-                        let (c, s) = item(k);
+                    .flat_map_iter(|(c, ss)| {
                         let cell = &plan.cells[c];
                         let st = &prepared.structures[&structure_key(&cell.case)];
-                        let r = run_sample(cell, st, &wind, plan.seed, s);
-                        bar.inc(1);
+                        let r = run_samples(cell, st, &wind, plan.seed, &ss);
+                        bar.inc(ss.len() as u64);
                         r
                     })
                     .collect();

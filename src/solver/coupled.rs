@@ -2147,8 +2147,101 @@ impl CoupledStepper {
         env: &dyn EnvironmentInput,
         recorder: &mut dyn Recorder,
     ) -> RunStatus {
+        if let Some(s) = self.start(p, track, env, recorder) {
+            return s;
+        }
+        for n in 1..=p.steps {
+            let t = n as f64 * p.newmark.dt;
+            self.step(p, track, env, t, false, false);
+            if let Some(s) = self.after_step(p, n, t, recorder) {
+                return s;
+            }
+        }
+        RunStatus::Ok
+    }
+
+    /// Run several samples of one problem in lockstep (docs/DESIGN.md §5):
+    /// `problems` differ only in their initial modal state (the same
+    /// bridge, vehicles, step and run length), each with its own inputs and
+    /// recorder. Their wheels stand at the same positions at every step,
+    /// so the position-only part of each step — the contact rows over the
+    /// modes A, the rails' compliance G and the contact system's factor —
+    /// is formed once, by the first sample still running (the leader), and
+    /// lent to the others for their solves. Each sample's arithmetic is
+    /// that of [`Self::run`] (the lent values are the ones it would have
+    /// formed), so every status and recorded step is bit-identical to a
+    /// run of its own. A sample that ends (diverges) leaves the group.
+    pub fn run_lockstep(
+        steppers: &mut [CoupledStepper],
+        problems: &[CoupledProblem<'_>],
+        inputs: &[(&dyn TrackInput, &dyn EnvironmentInput)],
+        recorders: &mut [&mut dyn Recorder],
+    ) -> Vec<RunStatus> {
+        let n = steppers.len();
+        assert!(problems.len() == n && inputs.len() == n && recorders.len() == n);
+        let mut ended: Vec<Option<RunStatus>> = vec![None; n];
+        for i in 0..n {
+            let (track, env) = inputs[i];
+            ended[i] = steppers[i].start(&problems[i], track, env, &mut *recorders[i]);
+        }
+        let (steps, dt) = (problems[0].steps, problems[0].newmark.dt);
+        for k in 1..=steps {
+            let t = k as f64 * dt;
+            let Some(lead) = ended.iter().position(|e| e.is_none()) else {
+                break;
+            };
+            let (head, tail) = steppers.split_at_mut(lead + 1);
+            let leader = &mut head[lead];
+            let (track, env) = inputs[lead];
+            leader.step(&problems[lead], track, env, t, false, false);
+            for (j, follower) in tail.iter_mut().enumerate() {
+                let i = lead + 1 + j;
+                if ended[i].is_some() {
+                    continue;
+                }
+                let (track, env) = inputs[i];
+                follower.swap_position_part(leader);
+                follower.step(&problems[i], track, env, t, false, true);
+                follower.swap_position_part(leader);
+            }
+            for i in lead..n {
+                if ended[i].is_none() {
+                    ended[i] = steppers[i].after_step(&problems[i], k, t, &mut *recorders[i]);
+                }
+            }
+        }
+        ended
+            .into_iter()
+            .map(|e| e.unwrap_or(RunStatus::Ok))
+            .collect()
+    }
+
+    /// The step's position-only part (A, G, the contact factor and what it
+    /// is made of) exchanged with `other`'s: buffers swapped, not copied.
+    /// Twice is the identity.
+    fn swap_position_part(&mut self, other: &mut CoupledStepper) {
+        use std::mem::swap;
+        swap(&mut self.a, &mut other.a);
+        swap(&mut self.g, &mut other.g);
+        swap(&mut self.chol, &mut other.chol);
+        swap(&mut self.active, &mut other.active);
+        swap(&mut self.zinv, &mut other.zinv);
+        swap(&mut self.lhs, &mut other.lhs);
+        swap(&mut self.lu_pivots, &mut other.lu_pivots);
+        swap(&mut self.factor, &mut other.factor);
+    }
+
+    /// The static equilibrium at t = 0 and the run's start: its status if
+    /// it ended there, else None with step 0 recorded.
+    fn start(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        track: &dyn TrackInput,
+        env: &dyn EnvironmentInput,
+        recorder: &mut dyn Recorder,
+    ) -> Option<RunStatus> {
         // Static equilibrium at t = 0: the step equations with a₀ = a₁ = 0.
-        self.step(p, track, env, 0.0, true);
+        self.step(p, track, env, 0.0, true, false);
         if let Some((_, qd0, qa0)) = p.initial_modal_state {
             // The bridge-alone stationary wind state: its displacement took
             // part in the static solve, its motion starts the run.
@@ -2157,20 +2250,28 @@ impl CoupledStepper {
             self.qa[..n].copy_from_slice(&qa0[..n]);
         }
         if let Some(s) = self.check(0.0) {
-            return s;
+            return Some(s);
         }
         recorder.record(&self.out);
-        for n in 1..=p.steps {
-            let t = n as f64 * p.newmark.dt;
-            self.step(p, track, env, t, false);
-            if (n % 16 == 0 || n == p.steps)
-                && let Some(s) = self.check(t)
-            {
-                return s;
-            }
-            recorder.record(&self.out);
+        None
+    }
+
+    /// After step n (time t): the divergence check (every 16 steps and at
+    /// the last) and the record; the status if the run ended.
+    fn after_step(
+        &mut self,
+        p: &CoupledProblem<'_>,
+        n: usize,
+        t: f64,
+        recorder: &mut dyn Recorder,
+    ) -> Option<RunStatus> {
+        if (n.is_multiple_of(16) || n == p.steps)
+            && let Some(s) = self.check(t)
+        {
+            return Some(s);
         }
-        RunStatus::Ok
+        recorder.record(&self.out);
+        None
     }
 
     /// A state that is not finite, or so large that no physical response
@@ -2216,13 +2317,14 @@ impl CoupledStepper {
         env: &dyn EnvironmentInput,
         t: f64,
         stat: bool,
+        lent: bool,
     ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { self.step_avx2(p, track, env, t, stat) };
+            return unsafe { self.step_avx2(p, track, env, t, stat, lent) };
         }
-        self.step_body(p, track, env, t, stat)
+        self.step_body(p, track, env, t, stat, lent)
     }
 
     /// [`Self::step`] compiled for AVX2: four lanes instead of SSE2's two
@@ -2238,12 +2340,15 @@ impl CoupledStepper {
         env: &dyn EnvironmentInput,
         t: f64,
         stat: bool,
+        lent: bool,
     ) {
-        self.step_body(p, track, env, t, stat)
+        self.step_body(p, track, env, t, stat, lent)
     }
 
     /// The step: assembly once, then the solve, repeated by the iteration
     /// when the bridge has bilinear bearings or the wheelsets flanges.
+    /// `lent`: the position-only part is a lockstep leader's
+    /// ([`Self::run_lockstep`]), so the assembly leaves it out.
     #[inline(always)]
     fn step_body(
         &mut self,
@@ -2252,11 +2357,12 @@ impl CoupledStepper {
         env: &dyn EnvironmentInput,
         t: f64,
         stat: bool,
+        lent: bool,
     ) {
         let ag = env.ground_acceleration(t);
         let support = p.bridge.support.as_ref().zip(self.support.take());
         let flange = self.flange.take();
-        self.assemble(p, track, env, t, stat, ag);
+        self.assemble(p, track, env, t, stat, ag, lent);
         if support.is_none() && flange.is_none() {
             self.solve_step(p, env, t, stat, None, None);
             self.fill_output(p, t, ag);
@@ -2585,6 +2691,7 @@ impl CoupledStepper {
     /// rows at the wheels' positions, the compliance G, the vehicles'
     /// known forces f₁, and the contact system's factor.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn assemble(
         &mut self,
         p: &CoupledProblem<'_>,
@@ -2593,14 +2700,20 @@ impl CoupledStepper {
         t: f64,
         stat: bool,
         ag: [f64; 2],
+        lent: bool,
     ) {
         self.eta0_ready = false;
         self.bridge_history(p, stat, ag);
         self.contact_rows(p, track, t, stat);
-        self.modal_rows(p);
-        self.contact_compliance(p, stat);
+        if !lent {
+            self.modal_rows(p);
+            self.contact_compliance(p, stat);
+        }
         self.vehicle_loads(p, env, t, stat, ag);
-        self.factor_contact(p, stat);
+        self.contact_known_loads();
+        if !lent {
+            self.factor_contact(p, stat);
+        }
     }
 
     /// The bridge's known modal load without the bearing pseudo-forces,
@@ -2947,10 +3060,10 @@ impl CoupledStepper {
         }
     }
 
-    /// Factorise the contact system — in its symmetric form where it can,
-    /// else the general one — and keep G f₁ for the right-hand side.
+    /// G f₁, the rails' displacement under the vehicles' known forces, for
+    /// the right-hand side.
     #[inline(always)]
-    fn factor_contact(&mut self, p: &CoupledProblem<'_>, stat: bool) {
+    fn contact_known_loads(&mut self) {
         let m = self.rows.len();
         for i in 0..m {
             self.gf1[i] = if self.grow[i].is_empty() {
@@ -2959,6 +3072,12 @@ impl CoupledStepper {
                 dot(&self.g[i * m..(i + 1) * m], &self.f1)
             };
         }
+    }
+
+    /// Factorise the contact system — in its symmetric form where it can,
+    /// else the general one.
+    #[inline(always)]
+    fn factor_contact(&mut self, p: &CoupledProblem<'_>, stat: bool) {
         self.factor = if !stat && self.factor_symmetric(p) {
             ContactFactor::Symmetric
         } else if self.factor_general(p, stat) {

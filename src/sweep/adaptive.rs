@@ -18,9 +18,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    CellLimits, Coord, MAX_SAMPLES_PER_CELL, PreparedSweep, Row, SweepOptions, SweepOutcome,
-    SweepPlan, commit_set, rows_to_table, run_sample, samples_metadata, structure_key, toml_text,
-    write_report,
+    CellLimits, Coord, LOCKSTEP_SAMPLES, MAX_SAMPLES_PER_CELL, PreparedSweep, Row, SweepOptions,
+    SweepOutcome, SweepPlan, commit_set, rows_to_table, run_samples, samples_metadata,
+    structure_key, toml_text, write_report,
 };
 use crate::aggregate::{self, Verdict};
 use crate::error::{Refusal, Result, VbcvError};
@@ -260,11 +260,12 @@ impl Engine<'_> {
         }
         let c = &self.plan.cells[cell];
         let st = &self.prepared.structures[&structure_key(&c.case)];
-        let rows: Vec<Row> = (lo..hi)
-            .into_par_iter()
-            .map(|s| {
-                let r = run_sample(c, st, &self.wind, self.plan.seed, s);
-                self.bar.inc(1);
+        let samples: Vec<u64> = (lo..hi).collect();
+        let rows: Vec<Row> = samples
+            .par_chunks(LOCKSTEP_SAMPLES)
+            .flat_map_iter(|ss| {
+                let r = run_samples(c, st, &self.wind, self.plan.seed, ss);
+                self.bar.inc(ss.len() as u64);
                 r
             })
             .collect();

@@ -21,6 +21,7 @@ mod full_coupled;
 mod ground_motion;
 mod indicators;
 mod lift_off;
+mod lockstep;
 mod participating_modes;
 mod reliability_stats;
 mod similitude;
