@@ -472,6 +472,27 @@ fn run_length(case: &Case, t_last: f64) -> Result<(f64, usize)> {
     Ok((duration, steps))
 }
 
+impl RunSetup {
+    /// The coupled problem of this set-up on its bridge, from the bridge's
+    /// `initial` modal state (q, q̇, q̈) if any (the wind pre-run's).
+    pub fn problem<'a>(
+        &'a self,
+        bridge: &'a PreparedBridge,
+        initial: Option<&'a (Vec<f64>, Vec<f64>, Vec<f64>)>,
+    ) -> crate::solver::coupled::CoupledProblem<'a> {
+        crate::solver::coupled::CoupledProblem {
+            model: &bridge.model,
+            assembled: &bridge.assembled,
+            bridge: &self.modal,
+            vehicles: &self.vehicles,
+            newmark: self.newmark,
+            steps: self.steps,
+            approach: self.approach,
+            initial_modal_state: initial,
+        }
+    }
+}
+
 /// Run a set-up case on its bridge with the given inputs; `recorder` sees
 /// every step.
 pub fn simulate(
@@ -482,16 +503,7 @@ pub fn simulate(
     initial: Option<&(Vec<f64>, Vec<f64>, Vec<f64>)>,
     recorder: &mut dyn crate::solver::coupled::Recorder,
 ) -> crate::solver::coupled::RunStatus {
-    let problem = crate::solver::coupled::CoupledProblem {
-        model: &bridge.model,
-        assembled: &bridge.assembled,
-        bridge: &setup.modal,
-        vehicles: &setup.vehicles,
-        newmark: setup.newmark,
-        steps: setup.steps,
-        approach: setup.approach,
-        initial_modal_state: initial,
-    };
+    let problem = setup.problem(bridge, initial);
     let mut stepper = crate::solver::coupled::CoupledStepper::new(&problem);
     stepper.run(&problem, track, env, recorder)
 }
@@ -591,16 +603,7 @@ pub fn execute_lockstep(
     let limits = run_limits(case, bridge)?;
     let problems: Vec<CoupledProblem<'_>> = inputs
         .iter()
-        .map(|i| CoupledProblem {
-            model: &bridge.model,
-            assembled: &bridge.assembled,
-            bridge: &setup.modal,
-            vehicles: &setup.vehicles,
-            newmark: setup.newmark,
-            steps: setup.steps,
-            approach: setup.approach,
-            initial_modal_state: i.initial_modal_state.as_ref(),
-        })
+        .map(|i| setup.problem(bridge, i.initial_modal_state.as_ref()))
         .collect();
     let mut recorders: Vec<_> = inputs
         .iter()

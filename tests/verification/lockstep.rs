@@ -106,35 +106,13 @@ impl EnvironmentInput for Poisoned<'_> {
 #[test]
 fn a_sample_that_diverges_leaves_the_group_and_the_others_run_on_unchanged() {
     let (_, bridge, setup, inputs) = group("lrb", "equivalent-linear", 4);
-    let problem = |i: usize| CoupledProblem {
-        model: &bridge.model,
-        assembled: &bridge.assembled,
-        bridge: &setup.modal,
-        vehicles: &setup.vehicles,
-        newmark: setup.newmark,
-        steps: setup.steps,
-        approach: setup.approach,
-        initial_modal_state: inputs[i].initial_modal_state.as_ref(),
-    };
+    let problem = |i: usize| setup.problem(&bridge, inputs[i].initial_modal_state.as_ref());
     // The leader (sample 0) diverges first, then sample 2.
-    let poisoned = [
-        Poisoned {
-            inner: &inputs[0],
-            after: 0.5,
-        },
-        Poisoned {
-            inner: &inputs[1],
-            after: f64::INFINITY,
-        },
-        Poisoned {
-            inner: &inputs[2],
-            after: 1.2,
-        },
-        Poisoned {
-            inner: &inputs[3],
-            after: f64::INFINITY,
-        },
-    ];
+    let poisoned: Vec<Poisoned> = [0.5, f64::INFINITY, 1.2, f64::INFINITY]
+        .into_iter()
+        .zip(&inputs)
+        .map(|(after, inner)| Poisoned { inner, after })
+        .collect();
     let io: Vec<(&dyn TrackInput, &dyn EnvironmentInput)> = (0..4)
         .map(|i| {
             (
